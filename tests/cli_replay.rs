@@ -238,11 +238,52 @@ fn bad_files_fail_with_the_line_number() {
         let p = write(name, &content);
         let out = replay(&p, &dir.join("o.csv"), &[]);
         assert!(!out.status.success(), "{name} should fail");
+        assert!(
+            !dir.join("o.csv").exists(),
+            "{name}: a bad input created the output"
+        );
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(needle), "{name}: {needle:?} not in {err}");
     }
     let out = replay(&dir.join("does-not-exist.csv"), &dir.join("o.csv"), &[]);
     assert!(!out.status.success());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_existing_output_is_replaced_exactly_and_kept_on_bad_input() {
+    let dir = scratch("overwrite");
+    let input = short_flight(&dir, 121);
+    let fresh = dir.join("fresh.csv");
+    ok(&replay(&input, &fresh, &[]));
+    let want = std::fs::read(&fresh).unwrap();
+    // A longer earlier output (written in place and cut to length, not truncated first).
+    let old = dir.join("old.csv");
+    std::fs::write(&old, vec![b'x'; 3 * want.len() + 12_345]).unwrap();
+    ok(&replay(&input, &old, &[]));
+    assert_eq!(
+        std::fs::read(&old).unwrap(),
+        want,
+        "overwritten output differs"
+    );
+    // A shorter one.
+    std::fs::write(&old, b"t\n").unwrap();
+    ok(&replay(&input, &old, &[]));
+    assert_eq!(std::fs::read(&old).unwrap(), want);
+    // A bad input (line 9 not a number) leaves the output as it was.
+    let text = std::fs::read_to_string(&input).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[8] = lines[8].replacen("trim,", "trim,abc", 1);
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let out = replay(&bad, &old, &[]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 9"));
+    assert_eq!(
+        std::fs::read(&old).unwrap(),
+        want,
+        "a bad input touched the output"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -52,7 +52,18 @@ mod reference {
     use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
     fn t(p: &Pose) -> Matrix3<f64> {
-        motiond_core::rotation::EulerTrig::new(p.psi, p.theta, p.phi).matrix()
+        let (spsi, cpsi) = p.psi.sin_cos();
+        let (sth, cth) = p.theta.sin_cos();
+        let (sphi, cphi) = p.phi.sin_cos();
+        motiond_core::rotation::EulerTrig {
+            spsi,
+            cpsi,
+            sth,
+            cth,
+            sphi,
+            cphi,
+        }
+        .matrix()
     }
 
     pub fn lengths(g: &Geometry, p: &Pose) -> [f64; 6] {
@@ -95,6 +106,17 @@ mod reference {
             x -= j.lu().solve(&r)?;
         }
         None
+    }
+}
+
+/// The next index of a cyclic walk over `n` samples, without the integer division of `%`
+/// (≈ 10 ns here, a fifth of the IK being measured).
+#[inline(always)]
+fn next(k: usize, n: usize) -> usize {
+    if k + 1 >= n {
+        0
+    } else {
+        k + 1
     }
 }
 
@@ -191,7 +213,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
     c.bench_function(&format!("{clock}/ik: pose -> six lengths (eq. A1)"), |b| {
         let mut k = 0;
         b.iter(|| {
-            k = (k + 1) % poses.len();
+            k = next(k, poses.len());
             lengths(black_box(&g), black_box(&poses[k]))
         })
     });
@@ -244,7 +266,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
             let mut k = 0;
             let mut previous = poses[0];
             b.iter(|| {
-                k = (k + 1) % poses.len();
+                k = next(k, poses.len());
                 if k == 0 {
                     previous = poses[0]; // the trajectory restarts: no jump
                 }
@@ -263,7 +285,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
             let mut k = 0;
             let mut tracker = InverseTracker::new(poses[0], options);
             b.iter(|| {
-                k = (k + 1) % poses.len();
+                k = next(k, poses.len());
                 if k == 0 {
                     tracker.reset(poses[0]);
                 }
@@ -278,7 +300,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
             let mut k = 0;
             let mut tracker = InverseTracker::new(poses_500[0], options);
             b.iter(|| {
-                k = (k + 1) % poses_500.len();
+                k = next(k, poses_500.len());
                 if k == 0 {
                     tracker.reset(poses_500[0]);
                 }
@@ -292,7 +314,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
         |b| {
             let mut k = 0;
             b.iter(|| {
-                k = (k + 1) % poses.len();
+                k = next(k, poses.len());
                 reference::lengths(black_box(&g), black_box(&poses[k]))
             })
         },
@@ -304,7 +326,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
             let mut k = 0;
             let mut previous = poses[0];
             b.iter(|| {
-                k = (k + 1) % poses.len();
+                k = next(k, poses.len());
                 if k == 0 {
                     previous = poses[0];
                 }
@@ -322,7 +344,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
         |b| {
             let mut k = 0;
             b.iter(|| {
-                k = (k + 1) % poses.len();
+                k = next(k, poses.len());
                 solve(
                     black_box(&g),
                     black_box(&measured[k]),
@@ -338,7 +360,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
         |b| {
             let mut k = 0;
             b.iter(|| {
-                k = (k + 1) % poses.len();
+                k = next(k, poses.len());
                 predict(
                     black_box(&g),
                     black_box(&poses[k]),
@@ -354,7 +376,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
         |b| {
             let mut k = 0;
             b.iter(|| {
-                k = (k + 1) % poses.len();
+                k = next(k, poses.len());
                 predict_both(black_box(&g), black_box(&poses[k]), &standard)
             })
         },
@@ -365,7 +387,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
         |b| {
             let mut k = 0;
             b.iter(|| {
-                k = (k + 1) % poses.len();
+                k = next(k, poses.len());
                 translation_limits(black_box(&g), black_box(&poses[k]), &standard)
             })
         },
@@ -376,7 +398,7 @@ fn kinematics<M: Measurement + 'static>(c: &mut Criterion<M>, clock: &str) {
         |b| {
             let mut k = 0;
             b.iter(|| {
-                k = (k + 1) % poses.len();
+                k = next(k, poses.len());
                 reach_all(black_box(&g), black_box(&poses[k]))
             })
         },

@@ -93,10 +93,19 @@ pub struct SymmetricParams {
 pub struct Geometry {
     upper: [Vector3<f64>; 6],
     lower: [Vector3<f64>; 6],
+    /// `upper` and `lower` by coordinate (`[x₁…x₆], [y₁…y₆], [z₁…z₆]`), so eq. (A1) runs
+    /// over the six legs in SIMD lanes.
+    upper_columns: [[f64; 6]; 3],
+    lower_columns: [[f64; 6]; 3],
     l_min: f64,
     l_max: f64,
     z_neut: f64,
     gap: f64,
+}
+
+/// Six points by coordinate.
+fn columns(points: &[Vector3<f64>; 6]) -> [[f64; 6]; 3] {
+    std::array::from_fn(|axis| std::array::from_fn(|i| points[i][axis]))
 }
 
 impl Geometry {
@@ -181,6 +190,8 @@ impl Geometry {
         let mut geometry = Geometry {
             upper,
             lower,
+            upper_columns: columns(&upper),
+            lower_columns: columns(&lower),
             l_min,
             l_max,
             z_neut: 0.0,
@@ -253,14 +264,20 @@ impl Geometry {
         // this cannot fail at run time; fall back to the Table II neutral if it ever did.
         match Geometry::langley(LANGLEY_Z_NEUT_TABLE_V) {
             Ok(g) => g,
-            Err(_) => Geometry {
-                upper: LANGLEY_UPPER_M.map(Vector3::from),
-                lower: LANGLEY_FLOOR_M.map(|f| Vector3::new(f[0], f[1], f[2] + 2.54)),
-                l_min: LANGLEY_L_MIN_M,
-                l_max: LANGLEY_L_MAX_M,
-                z_neut: LANGLEY_Z_NEUT_TABLE_II,
-                gap: 2.54,
-            },
+            Err(_) => {
+                let upper = LANGLEY_UPPER_M.map(Vector3::from);
+                let lower = LANGLEY_FLOOR_M.map(|f| Vector3::new(f[0], f[1], f[2] + 2.54));
+                Geometry {
+                    upper,
+                    lower,
+                    upper_columns: columns(&upper),
+                    lower_columns: columns(&lower),
+                    l_min: LANGLEY_L_MIN_M,
+                    l_max: LANGLEY_L_MAX_M,
+                    z_neut: LANGLEY_Z_NEUT_TABLE_II,
+                    gap: 2.54,
+                }
+            }
         }
     }
 
@@ -274,6 +291,18 @@ impl Geometry {
     #[inline]
     pub fn lower(&self) -> &[Vector3<f64>; 6] {
         &self.lower
+    }
+
+    /// Upper joints by coordinate: `[x₁…x₆], [y₁…y₆], [z₁…z₆]`, cab frame, m.
+    #[inline]
+    pub fn upper_columns(&self) -> &[[f64; 6]; 3] {
+        &self.upper_columns
+    }
+
+    /// Lower joints by coordinate: `[x₁…x₆], [y₁…y₆], [z₁…z₆]`, fixed frame, m.
+    #[inline]
+    pub fn lower_columns(&self) -> &[[f64; 6]; 3] {
+        &self.lower_columns
     }
 
     /// Shortest actuator length, m.

@@ -31,6 +31,7 @@ pub mod pipeline;
 pub mod pose;
 pub mod rotation;
 pub mod servo;
+pub mod sincos;
 pub mod units;
 pub mod washout;
 

@@ -40,8 +40,8 @@ use crate::aircraft::AircraftState;
 use crate::centroid::{to_centroid, CentroidOffsets};
 use crate::derivative::RateDerivative;
 use crate::geometry::Geometry;
-use crate::kinematics::lengths;
-use crate::limits::{predict_both, translation_limits, PredictedLimits, StandardLimits};
+use crate::kinematics::{lengths, lengths_with};
+use crate::limits::{predict_both_with, translation_limits, PredictedLimits, StandardLimits};
 use crate::monitor::{felt_rates, felt_specific_force_with, FeltCue};
 use crate::pose::Pose;
 use crate::rotation::EulerTrig;
@@ -431,7 +431,10 @@ impl MotionPipeline {
         };
         // Appendix A (or, opt-in, every leg's exact crossing), at the current pose, every step.
         let predicted = match self.params.limit_prediction {
-            LimitPrediction::AppendixA => predict_both(&self.geometry, &pose, &self.standard),
+            // `self.trig` is the attitude's.
+            LimitPrediction::AppendixA => {
+                predict_both_with(&self.geometry, &pose, &self.trig, &self.standard)
+            }
             LimitPrediction::AllLegs => translation_limits(&self.geometry, &pose, &self.standard),
         };
         let mut used = PredictedLimits::default();
@@ -462,12 +465,17 @@ impl MotionPipeline {
         // The attitude's sines and cosines serve the lengths and the felt cue unless the lead
         // or the guard changed the angles.
         let same_angles = pose.psi == a.psi && pose.theta == a.theta && pose.phi == a.phi;
-        let (pose, lengths_m, guarded) = self.length_guard(pose, same_angles);
+        let trig = if same_angles {
+            self.trig
+        } else {
+            EulerTrig::new(pose.psi, pose.theta, pose.phi)
+        };
+        let (pose, lengths_m, guarded) = self.length_guard(pose, &trig);
         flags.length_guard = guarded;
-        let t = if guarded || !same_angles {
+        let t = if guarded {
             EulerTrig::new(pose.psi, pose.theta, pose.phi).matrix()
         } else {
-            self.trig.matrix()
+            trig.matrix()
         };
         // Seed monitoring equations: f_felt = Tᵀ (ẍ, ÿ, z̈ − g) (correction 8).
         let f = felt_specific_force_with(&t, m.accel);
@@ -501,18 +509,12 @@ impl MotionPipeline {
 
     /// The pose itself when all six lengths are in range, else the pose scaled towards
     /// neutral (bisection) until they are.
-    fn length_guard(&self, pose: Pose, same_angles: bool) -> (Pose, [f64; 6], bool) {
+    fn length_guard(&self, pose: Pose, trig: &EulerTrig) -> (Pose, [f64; 6], bool) {
         let g = &self.geometry;
         let in_range = |l: &[f64; 6]| l.iter().all(|&v| v >= g.l_min() && v <= g.l_max());
         if pose.is_finite() {
-            let l = if same_angles {
-                // Seed eq. (A1) with the attitude's matrix: l_i = |T·D_i + R − F_i|.
-                let t = self.trig.matrix();
-                let r = pose.translation();
-                std::array::from_fn(|i| (t * g.upper()[i] + r - g.lower()[i]).norm())
-            } else {
-                lengths(g, &pose)
-            };
+            // Seed eq. (A1) with the pose's matrix (`trig` is of the pose's angles).
+            let l = lengths_with(g, &trig.rows(), [pose.x, pose.y, pose.z]);
             if in_range(&l) {
                 return (pose, l, false);
             }

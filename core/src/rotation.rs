@@ -8,6 +8,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::sincos::sin_cos;
+
 /// Sines and cosines of the three Euler angles, computed once per pose.
 #[derive(Debug, Clone, Copy)]
 pub struct EulerTrig {
@@ -23,9 +25,9 @@ impl EulerTrig {
     /// Sines and cosines of ψ, θ, φ.
     #[inline]
     pub fn new(psi: f64, theta: f64, phi: f64) -> EulerTrig {
-        let (spsi, cpsi) = psi.sin_cos();
-        let (sth, cth) = theta.sin_cos();
-        let (sphi, cphi) = phi.sin_cos();
+        let (spsi, cpsi) = sin_cos(psi);
+        let (sth, cth) = sin_cos(theta);
+        let (sphi, cphi) = sin_cos(phi);
         EulerTrig {
             spsi,
             cpsi,
@@ -87,8 +89,8 @@ pub fn body_to_inertial(psi: f64, theta: f64, phi: f64) -> Matrix3<f64> {
 /// the caller keeps θ inside the hardware limits.
 #[inline]
 pub fn body_rates_to_euler_rates(pqr: Vector3<f64>, phi: f64, theta: f64) -> Vector3<f64> {
-    let (sphi, cphi) = phi.sin_cos();
-    let (sth, cth) = theta.sin_cos();
+    let (sphi, cphi) = sin_cos(phi);
+    let (sth, cth) = sin_cos(theta);
     let (p, q, r) = (pqr.x, pqr.y, pqr.z);
     let sec = 1.0 / cth;
     Vector3::new(
@@ -104,8 +106,8 @@ pub fn body_rates_to_euler_rates(pqr: Vector3<f64>, phi: f64, theta: f64) -> Vec
 /// rates.
 #[inline]
 pub fn euler_rates_to_body_rates(euler_rates: Vector3<f64>, phi: f64, theta: f64) -> Vector3<f64> {
-    let (sphi, cphi) = phi.sin_cos();
-    let (sth, cth) = theta.sin_cos();
+    let (sphi, cphi) = sin_cos(phi);
+    let (sth, cth) = sin_cos(theta);
     let (phid, thetad, psid) = (euler_rates.x, euler_rates.y, euler_rates.z);
     Vector3::new(
         phid - psid * sth,

@@ -45,10 +45,41 @@ pub fn legs(geometry: &Geometry, pose: &Pose) -> Legs {
 /// The six actuator lengths at `pose`, m (eq. A1).
 #[inline]
 pub fn lengths(geometry: &Geometry, pose: &Pose) -> [f64; 6] {
-    let t = EulerTrig::new(pose.psi, pose.theta, pose.phi).matrix();
-    let r = pose.translation();
-    // Seed eq. (A1), one leg at a time.
-    std::array::from_fn(|i| (t * geometry.upper()[i] + r - geometry.lower()[i]).norm())
+    let t = EulerTrig::new(pose.psi, pose.theta, pose.phi).rows();
+    lengths_with(geometry, &t, [pose.x, pose.y, pose.z])
+}
+
+/// The six actuator lengths, m, for `T` (eq. A2, as [`EulerTrig::rows`]) and the translation
+/// `R = (x, y, z)` (eq. A1): for callers that hold the attitude's sines and cosines already.
+#[inline]
+pub fn lengths_with(geometry: &Geometry, t: &[[f64; 3]; 3], r: [f64; 3]) -> [f64; 6] {
+    let [dx, dy, dz] = geometry.upper_columns();
+    let [fx, fy, fz] = geometry.lower_columns();
+    // Seed eq. (A1), `l_i = |T·D_i + R − F_i|`, over the legs coordinate by coordinate so the
+    // compiler computes two or four legs per instruction (one loop: the leg vectors stay in
+    // registers).
+    let mut out = [0.0; 6];
+    for i in 0..6 {
+        let lx = t[0][0] * dx[i] + t[0][1] * dy[i] + t[0][2] * dz[i] + (r[0] - fx[i]);
+        let ly = t[1][0] * dx[i] + t[1][1] * dy[i] + t[1][2] * dz[i] + (r[1] - fy[i]);
+        let lz = t[2][0] * dx[i] + t[2][1] * dy[i] + t[2][2] * dz[i] + (r[2] - fz[i]);
+        out[i] = (lx * lx + ly * ly + lz * lz).sqrt();
+    }
+    out
+}
+
+/// The leg vectors `l⃗_i = T·D_i + R − F_i` (eq. A1) by coordinate, `[x₁…x₆], [y₁…y₆],
+/// [z₁…z₆]`, m, for `T` as rows and `R = (x, y, z)`.
+#[inline]
+pub fn leg_vectors_with(geometry: &Geometry, t: &[[f64; 3]; 3], r: [f64; 3]) -> [[f64; 6]; 3] {
+    let [dx, dy, dz] = geometry.upper_columns();
+    let f = geometry.lower_columns();
+    // Seed eq. (A1), written over the legs coordinate by coordinate so the compiler computes
+    // two or four legs per instruction.
+    std::array::from_fn(|row| {
+        let [t0, t1, t2] = t[row];
+        std::array::from_fn(|i| t0 * dx[i] + t1 * dy[i] + t2 * dz[i] + (r[row] - f[row][i]))
+    })
 }
 
 /// The Jacobian `∂l_i/∂(x, y, z, ψ, θ, φ)` at `pose`: row `i` is

@@ -8,5 +8,7 @@
 pub mod extension;
 pub mod inverse;
 
-pub use extension::{condition_number, jacobian, legs, lengths, Legs};
+pub use extension::{
+    condition_number, jacobian, leg_vectors_with, legs, lengths, lengths_with, Legs,
+};
 pub use inverse::{solve, InverseError, InverseSolution, InverseTracker, NewtonOptions};

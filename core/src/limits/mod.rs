@@ -11,7 +11,7 @@ pub mod predicted;
 pub mod reach;
 pub mod standard;
 
-pub use predicted::{predict, predict_both, PredictedLimits};
+pub use predicted::{predict, predict_both, predict_both_with, PredictedLimits};
 pub use reach::{
     reach, reach_all, reachable, translation_limits, DofReach, ReachError, ReachLimit, StrokeEnd,
 };

@@ -38,9 +38,10 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::Geometry;
-use crate::kinematics::extension::legs;
+use crate::kinematics::extension::leg_vectors_with;
 use crate::limits::standard::StandardLimits;
 use crate::pose::Pose;
+use crate::rotation::EulerTrig;
 
 /// Predicted limits of x, y, z, m (absolute positions in the fixed frame, z down).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -73,20 +74,36 @@ pub fn predict_both(
     pose: &Pose,
     standard: &StandardLimits,
 ) -> PredictedLimits {
-    let legs = legs(geometry, pose);
+    let trig = EulerTrig::new(pose.psi, pose.theta, pose.phi);
+    predict_both_with(geometry, pose, &trig, standard)
+}
+
+/// [`predict_both`] with the sines and cosines of the pose's angles already computed
+/// (`trig` must be `EulerTrig::new(pose.psi, pose.theta, pose.phi)`).
+pub fn predict_both_with(
+    geometry: &Geometry,
+    pose: &Pose,
+    trig: &EulerTrig,
+    standard: &StandardLimits,
+) -> PredictedLimits {
+    let r = pose.translation();
+    // l⃗_i = T·D_i + R − F_i (eq. A1), by coordinate.
+    let [lx, ly, lz] = leg_vectors_with(geometry, &trig.rows(), [r.x, r.y, r.z]);
+    let squared: [f64; 6] = std::array::from_fn(|i| lx[i] * lx[i] + ly[i] * ly[i] + lz[i] * lz[i]);
+    // The longest (j) and the shortest (k) leg now.
     let (mut j, mut k) = (0, 0);
     for i in 1..6 {
-        if legs.lengths[i] > legs.lengths[j] {
+        if squared[i] > squared[j] {
             j = i;
         }
-        if legs.lengths[i] < legs.lengths[k] {
+        if squared[i] < squared[k] {
             k = i;
         }
     }
-    let r = pose.translation();
+    let lengths = [squared[j].sqrt(), squared[k].sqrt()];
     // l⃗_i = w_i + R with w_i = T·D_i − F_i (eq. A1).
-    let w_long = legs.rotated_upper[j] - geometry.lower()[j];
-    let w_short = legs.rotated_upper[k] - geometry.lower()[k];
+    let w_long = Vector3::new(lx[j], ly[j], lz[j]) - r;
+    let w_short = Vector3::new(lx[k], ly[k], lz[k]) - r;
     let mut out = PredictedLimits::default();
     for axis in 0..3 {
         let std_range = standard.position[axis];
@@ -94,8 +111,8 @@ pub fn predict_both(
         let mut pos = std_range.pos;
         let s0 = r[axis];
         for (w, target, current) in [
-            (&w_long, geometry.l_max(), legs.lengths[j]),
-            (&w_short, geometry.l_min(), legs.lengths[k]),
+            (&w_long, geometry.l_max(), lengths[0]),
+            (&w_short, geometry.l_min(), lengths[1]),
         ] {
             // A leg already at or past its end (a fault, or rounding at the boundary): in the
             // direction that drives it further out the limit is the current position.

@@ -9,31 +9,32 @@
 //! error signals vanish, at most [`MAX_TRIM_S`]); `--no-trim` starts from neutral.
 //!
 //! The pipeline runs on the calling thread; the rows go in batches of [`BATCH`] through a
-//! bounded channel to a second thread that formats and writes them, in order. To balance
-//! the two threads, one batch in [`FORMAT_HERE_EVERY`] is formatted by the pipeline thread
-//! and sent as bytes. Formatting is a pure function of the row, so the bytes are those of a
-//! single-threaded run whichever thread formats.
+//! bounded channel to a second thread that formats and writes them, in order. The two are
+//! balanced by need: when the channel is full (the writer behind), the pipeline thread
+//! formats the batch itself and sends it as bytes. Formatting is a pure function of the row,
+//! so the bytes are those of a single-threaded run whichever thread formats.
 //!
 //! `--params FILE`: a TOML file of `WashoutParams` fields (partial allowed; the rest are
 //! Table V), e.g. `limit_factor = [2.0, 2.0, 3.0]` or `[low_pass_x] xi = 0.7`; an optional
 //! `[centroid]` table sets `pilot_from_cg_m` and `centroid_from_pilot_m` (default zeros).
 
-use std::fs::File;
+use std::cell::Cell;
+use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::mpsc;
+use std::sync::mpsc::{self, TrySendError};
 
 use anyhow::Context;
 use motiond_core::centroid::CentroidOffsets;
 use motiond_core::limits::StandardLimits;
 use motiond_core::pipeline::MotionPipeline;
 use motiond_core::washout::WashoutParams;
-use motiond_core::Geometry;
+use motiond_core::{AircraftState, Geometry};
 
 use crate::flight::fidelity::{FidelityRecorder, Summary, CHANNELS, DOFS};
 use crate::flight::writer::{RecordRow, RowFormatter};
-use crate::flight::{read_flight, RecordWriter};
+use crate::flight::{parse_flight, FlightError, FlightSample, RecordWriter};
 
 /// Arguments of `motiond replay`.
 #[derive(Debug, clap::Args)]
@@ -71,10 +72,6 @@ pub const BATCH: usize = 256;
 /// Batches in flight between the pipeline and the writer thread (the channel's bound).
 const IN_FLIGHT: usize = 4;
 
-/// One batch in this many is formatted on the pipeline thread (the pipeline costs about a
-/// third of the formatting and writing).
-pub const FORMAT_HERE_EVERY: usize = 3;
-
 /// A batch for the writer thread: rows to format, or rows formatted already.
 enum Batch {
     Rows(Vec<RecordRow>),
@@ -91,7 +88,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (l_min, l_max) = (geometry.l_min(), geometry.l_max());
     let mut pipeline = MotionPipeline::new(geometry, params, offsets, args.rate)
         .context("invalid washout parameters")?;
-    let flight = read_flight(&args.input)
+    let flight = load_and_trim(&args.input, &mut pipeline, !args.no_trim, args.rate)
         .with_context(|| format!("cannot read flight {}", args.input.display()))?;
     let mut recorder = args
         .summary
@@ -101,32 +98,24 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (full_tx, full_rx) = mpsc::sync_channel::<Batch>(IN_FLIGHT);
     let (empty_tx, empty_rx) = mpsc::channel::<Batch>();
     let written = std::thread::scope(|scope| {
-        // The writer thread creates the file: truncating a previous output overlaps the trim.
         let output = args.output.as_path();
         let write_thread = scope.spawn(move || -> anyhow::Result<()> {
-            let file = File::create(output)
+            // Overwritten in place, not truncated first: see `write_batches`.
+            let file = OpenOptions::new()
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(output)
                 .with_context(|| format!("cannot create {}", output.display()))?;
-            write_batches(file, full_rx, empty_tx)
+            write_batches(&file, full_rx, empty_tx)
                 .with_context(|| format!("cannot write {}", output.display()))
         });
-        if !args.no_trim {
-            // Seed trim option: iterate θ, φ in hold mode on the first sample (not recorded).
-            pipeline.set_hold(true);
-            let max_steps = (MAX_TRIM_S * args.rate).ceil() as u64;
-            for _ in 0..max_steps {
-                if pipeline.step(&flight[0].state).flags.trim_converged {
-                    break;
-                }
-            }
-            pipeline.set_hold(false);
-        }
         let h = pipeline.step_s();
         let t0 = flight[0].t_s;
         let t_end = flight[flight.len() - 1].t_s;
 
         let (mut spare_rows, mut spare_bytes) = (Vec::new(), Vec::new());
         let mut rows = Vec::with_capacity(BATCH);
-        let mut batches = 0usize;
         let mut i = 0;
         let mut k: u64 = 0;
         loop {
@@ -153,21 +142,27 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     Batch::Bytes(f) => spare_bytes.push(f),
                 }
             }
-            batches += 1;
-            let batch = if batches % FORMAT_HERE_EVERY == 0 {
-                let mut bytes: Box<RowFormatter> = spare_bytes.pop().unwrap_or_default();
-                for row in &rows {
-                    bytes.push(row);
+            let next = spare_rows
+                .pop()
+                .unwrap_or_else(|| Vec::with_capacity(BATCH));
+            let batch = Batch::Rows(std::mem::replace(&mut rows, next));
+            let sent = match full_tx.try_send(batch) {
+                Ok(()) => Ok(()),
+                // The writer is behind: format this batch here (a step costs about half the
+                // formatting of its row, 350 ns against 650 ns), then wait for room.
+                Err(TrySendError::Full(Batch::Rows(mut full))) => {
+                    let mut bytes: Box<RowFormatter> = spare_bytes.pop().unwrap_or_default();
+                    for row in &full {
+                        bytes.push(row);
+                    }
+                    full.clear();
+                    spare_rows.push(full);
+                    full_tx.send(Batch::Bytes(bytes)).map_err(|_| ())
                 }
-                rows.clear();
-                Batch::Bytes(bytes)
-            } else {
-                let next = spare_rows
-                    .pop()
-                    .unwrap_or_else(|| Vec::with_capacity(BATCH));
-                Batch::Rows(std::mem::replace(&mut rows, next))
+                Err(TrySendError::Full(bytes)) => full_tx.send(bytes).map_err(|_| ()),
+                Err(TrySendError::Disconnected(_)) => Err(()),
             };
-            if full_tx.send(batch).is_err() {
+            if sent.is_err() {
                 // The writer stopped on an error: it is reported by the join below.
                 break;
             }
@@ -198,12 +193,35 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 }
 
 /// The writer thread: the header, then the batches in order, each emptied one sent back.
+///
+/// An existing output is overwritten in place and cut to the new length at the end, rather
+/// than truncated first: truncating a large file that is still in the page cache costs
+/// 1–18 ms here, as much as a third of the whole replay. On a write error the file is cut
+/// after the bytes written, so no stale rows of an earlier output follow them.
 fn write_batches(
-    file: File,
+    file: &File,
     full: mpsc::Receiver<Batch>,
     empty: mpsc::Sender<Batch>,
 ) -> std::io::Result<()> {
-    let mut writer = RecordWriter::new(file)?;
+    let written = Cell::new(0u64);
+    let result = write_all_batches(
+        CountingWriter {
+            inner: file,
+            written: &written,
+        },
+        full,
+        empty,
+    );
+    let cut = file.set_len(written.get());
+    result.and(cut)
+}
+
+fn write_all_batches<W: Write>(
+    out: W,
+    full: mpsc::Receiver<Batch>,
+    empty: mpsc::Sender<Batch>,
+) -> std::io::Result<()> {
+    let mut writer = RecordWriter::new(out)?;
     for batch in full {
         let emptied = match batch {
             Batch::Rows(mut rows) => {
@@ -224,6 +242,97 @@ fn write_batches(
     }
     writer.finish()?;
     Ok(())
+}
+
+/// A writer that counts the bytes it passes on.
+struct CountingWriter<'a, W: Write> {
+    inner: W,
+    written: &'a Cell<u64>,
+}
+
+impl<W: Write> Write for CountingWriter<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.written.set(self.written.get() + n as u64);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// Read the flight and, unless `trim` is false, run the seed's trim option on its first
+/// sample (hold mode until the error signals vanish, at most [`MAX_TRIM_S`]; not recorded).
+///
+/// The trim needs only the first sample, so it runs on the first data row while another
+/// thread parses the whole file: the two take about the same time. Should the full parse give
+/// another first sample (a quoted field spanning lines, say), the trim is run again from the
+/// untrimmed pipeline, so the result never depends on the overlap.
+fn load_and_trim(
+    path: &Path,
+    pipeline: &mut MotionPipeline,
+    trim: bool,
+    rate: f64,
+) -> Result<Vec<FlightSample>, FlightError> {
+    let text = std::fs::read(path).map_err(|source| FlightError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let untrimmed = pipeline.clone();
+    let (flight, early) = std::thread::scope(|scope| {
+        let parse = scope.spawn(|| parse_flight(&text[..]));
+        let early = if trim {
+            parse_flight(header_and_first_row(&text))
+                .ok()
+                .and_then(|f| f.into_iter().next())
+        } else {
+            None
+        };
+        if let Some(first) = &early {
+            run_trim(pipeline, &first.state, rate);
+        }
+        // A panic in the parser is a bug; report it as an error rather than unwinding.
+        let flight = parse.join().unwrap_or_else(|_| {
+            Err(FlightError::Csv {
+                line: 0,
+                message: "internal error: the CSV parser panicked".to_string(),
+            })
+        });
+        (flight, early)
+    });
+    let flight = flight?;
+    if trim && early.as_ref() != flight.first() {
+        *pipeline = untrimmed;
+        run_trim(pipeline, &flight[0].state, rate);
+    }
+    Ok(flight)
+}
+
+/// The seed's trim option: iterate θ, φ in hold mode on `state` until the error signals
+/// vanish (at most [`MAX_TRIM_S`] of pipeline time), then leave the hold mode.
+fn run_trim(pipeline: &mut MotionPipeline, state: &AircraftState, rate: f64) {
+    pipeline.set_hold(true);
+    let max_steps = (MAX_TRIM_S * rate).ceil() as u64;
+    for _ in 0..max_steps {
+        if pipeline.step(state).flags.trim_converged {
+            break;
+        }
+    }
+    pipeline.set_hold(false);
+}
+
+/// The bytes of the header line and the first data line.
+fn header_and_first_row(text: &[u8]) -> &[u8] {
+    let mut newlines = text
+        .iter()
+        .enumerate()
+        .filter(|&(_, &b)| b == b'\n')
+        .map(|(i, _)| i);
+    match newlines.nth(1) {
+        Some(end) => &text[..=end],
+        None => text,
+    }
 }
 
 /// Parse a `--params` TOML: Table V overlaid with the file's entries (tables merge
@@ -336,6 +445,7 @@ fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use motiond_core::pipeline::PipelineOutput;
 
     #[test]
     fn partial_params_overlay_table_v() {
@@ -351,5 +461,57 @@ mod tests {
         assert!(parse_params("no_such_field = 1").is_err());
         assert!(parse_params("[low_pass_x]\nxi = -1.0").is_err());
         assert_eq!(parse_params("").unwrap().0, WashoutParams::table_v());
+    }
+
+    fn pipeline() -> MotionPipeline {
+        MotionPipeline::new(
+            Geometry::langley_default(),
+            WashoutParams::table_v(),
+            CentroidOffsets::default(),
+            500.0,
+        )
+        .unwrap()
+    }
+
+    /// The next step's output after `load_and_trim` of `text`, and after the plain sequence
+    /// (parse everything, then trim on the first sample).
+    fn trimmed_both_ways(name: &str, text: &str) -> (PipelineOutput, PipelineOutput) {
+        let path = std::env::temp_dir().join(format!("motiond-trim-{}-{name}", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        let mut overlapped = pipeline();
+        let flight = load_and_trim(&path, &mut overlapped, true, 500.0).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let mut plain = pipeline();
+        let reference = parse_flight(text.as_bytes()).unwrap();
+        assert_eq!(flight, reference);
+        run_trim(&mut plain, &reference[0].state, 500.0);
+        (
+            overlapped.step(&flight[1].state),
+            plain.step(&reference[1].state),
+        )
+    }
+
+    const HEAD: &str =
+        "t_s,phase,fx_pilot_mps2,fy_pilot_mps2,fz_pilot_mps2,p_rad_s,q_rad_s,r_rad_s\n";
+
+    #[test]
+    fn the_overlapped_trim_equals_trimming_after_the_whole_parse() {
+        let rows = "0.0,trim,1.2,-0.4,-9.7,0.01,0.02,0.0\n0.1,trim,1.2,-0.4,-9.7,0.01,0.02,0.0\n";
+        let (a, b) = trimmed_both_ways("plain", &format!("{HEAD}{rows}"));
+        assert_eq!(a, b);
+        assert!(
+            a.pose.theta > 0.05,
+            "trimmed nose-up for fx = 1.2: {}",
+            a.pose.theta
+        );
+        // A quoted field spanning lines: the early parse of the cut text fails, so the trim
+        // runs after the full parse, on its first sample.
+        let quoted =
+            "0.0,\"tr\nim\",1.2,-0.4,-9.7,0.01,0.02,0.0\n0.1,trim,1.2,-0.4,-9.7,0.01,0.02,0.0\n";
+        let (a, b) = trimmed_both_ways("quoted", &format!("{HEAD}{quoted}"));
+        assert_eq!(a, b);
+        assert!(a.pose.theta > 0.05);
+        assert_eq!(header_and_first_row(b"a\nb\nc\n"), b"a\nb\n");
+        assert_eq!(header_and_first_row(b"a\nb"), b"a\nb");
     }
 }

@@ -15,8 +15,8 @@
 //!
 //! A row is first captured as a [`RecordRow`] (plain numbers, `Copy`), so that the pipeline
 //! can run on one thread and the formatting on another (`motiond replay`). The writer
-//! formats straight into its own large output buffer: no per-field copies, one `write_all`
-//! per [`BUF_CAP`] bytes, so the inner writer need not be buffered.
+//! formats straight into its own large output buffer, one `write_all` per [`BUF_CAP`] bytes,
+//! so the inner writer need not be buffered.
 
 mod number;
 
@@ -89,37 +89,42 @@ impl RecordRow {
     }
 }
 
-/// One column's last value and its text: held inputs and constant limits repeat from row
-/// to row, and copying the text is cheaper than formatting it again.
-#[derive(Debug, Clone, Copy)]
+/// One column's last value and where its text was written: held inputs and constant limits
+/// repeat from row to row, and copying the previous row's text is cheaper than formatting it
+/// again. A new value is formatted straight into the row (formatting it aside and copying it
+/// in would reload bytes just stored, which stalls on store forwarding); a repeated one is
+/// copied from the previous row, written long enough before to be read at full speed.
+#[derive(Debug, Clone, Copy, Default)]
 struct Field {
+    /// The last value's bits, valid when `written`.
     bits: u64,
+    /// Its text's length, bytes.
     len: usize,
-    text: [u8; MAX_LEN],
+    /// Its text's offset in the formatter's buffer.
+    at: usize,
+    /// Whether `at` holds the text (false after [`RowFormatter::clear`]).
+    written: bool,
 }
 
-impl Default for Field {
-    fn default() -> Field {
-        // 0.0, formatted.
-        let mut text = [0u8; MAX_LEN];
-        text[0] = b'0';
-        Field {
-            bits: 0,
-            len: 1,
-            text,
-        }
-    }
-}
-
-/// Format `v` at `buf[at..]` (which has room for [`MAX_LEN`] bytes); returns the new end.
+/// Format `v` at `buf[at..]`; returns the new end. `buf` has room for [`MAX_LEN`] bytes at
+/// `at` and at `field.at`.
 #[inline(always)]
 fn put_number(buf: &mut [u8], at: usize, v: f64, field: &mut Field) -> usize {
-    if v.to_bits() != field.bits {
+    if field.written && v.to_bits() == field.bits {
+        // A fixed-size copy (cheap), of which the first `len` bytes count.
+        let mut text = [0u8; MAX_LEN];
+        text.copy_from_slice(&buf[field.at..field.at + MAX_LEN]);
+        buf[at..at + MAX_LEN].copy_from_slice(&text);
+    } else {
+        let Some((out, _)) = buf[at..].split_first_chunk_mut::<MAX_LEN>() else {
+            // Unreachable: `push` reserves room for the longest row.
+            return at;
+        };
+        field.len = write_fixed9(out, v);
         field.bits = v.to_bits();
-        field.len = write_fixed9(&mut field.text, v);
+        field.written = true;
     }
-    // A fixed-size copy (cheap), of which the first `len` bytes count.
-    buf[at..at + MAX_LEN].copy_from_slice(&field.text);
+    field.at = at;
     at + field.len
 }
 
@@ -154,9 +159,10 @@ impl RowFormatter {
             let grown = (self.len + ROW_MAX).max(2 * self.buf.len());
             self.buf.resize(grown, 0);
         }
-        let buf = &mut self.buf[self.len..self.len + ROW_MAX];
+        let start = self.len;
+        let buf = &mut self.buf[..start + ROW_MAX];
         let (head_fields, tail_fields) = self.fields.split_at_mut(HEAD);
-        let mut at = put_number(buf, 0, row.head[0], &mut head_fields[0]);
+        let mut at = put_number(buf, start, row.head[0], &mut head_fields[0]);
         for (&v, field) in row.head[1..].iter().zip(&mut head_fields[1..]) {
             buf[at] = b',';
             at = put_number(buf, at + 1, v, field);
@@ -171,7 +177,7 @@ impl RowFormatter {
             at = put_number(buf, at + 1, v, field);
         }
         buf[at] = b'\n';
-        self.len += at + 1;
+        self.len = at + 1;
     }
 
     /// The rows formatted so far.
@@ -182,6 +188,9 @@ impl RowFormatter {
     /// Forget the rows, keep the buffer.
     pub fn clear(&mut self) {
         self.len = 0;
+        for field in &mut self.fields {
+            field.written = false;
+        }
     }
 }
 

@@ -65,10 +65,12 @@ fn scaled_fast(v: f64) -> u64 {
     // Below 2^42 the product is within 2^-12 of the exact value, so it rounds the same way
     // unless its fraction is within 2^-9 of one half.
     if x < 4.0e12 {
-        let floor = x as u64;
+        // Signed conversions: one instruction each way on x86-64 (the unsigned ones are not),
+        // and exact, since 0 ≤ x < 2^42.
+        let floor = x as i64;
         let fraction = x - floor as f64; // exact
         if (fraction - 0.5).abs() > 1.0 / 512.0 {
-            return floor + u64::from(fraction > 0.5);
+            return floor as u64 + u64::from(fraction > 0.5);
         }
     }
     scaled(v)
