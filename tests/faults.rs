@@ -799,17 +799,61 @@ fn a_long_flight_with_the_simulated_base_stays_in_limits() {
     assert!(c.max_velocity_mps > 0.01, "the base hardly moved: {c:?}");
 }
 
+#[test]
+fn reset_stats_forgets_the_loop_statistics_and_keeps_the_packet_counters() {
+    let _g = light();
+    let d = Daemon::start("reset-stats", &Settings::default());
+    d.engage();
+    let states = flight();
+    fly(d.ports.host, &states[200..320], 120.0, 1);
+    // The summary in the status is refreshed at 10 Hz.
+    std::thread::sleep(Duration::from_millis(150));
+    let before = d.status().unwrap();
+    let ticks = u(&before["loop"]["ticks"]);
+    let accepted = u(&before["host"]["accepted"]);
+    assert!(ticks > 1000 && accepted >= 120, "{before:#}");
+    let r = d.call("reset-stats").expect("reset-stats");
+    let ticks_before = u(&r["ticks_before"]);
+    assert!(ticks_before >= ticks, "{r} vs {ticks}");
+    let after = d.status().unwrap();
+    let l = &after["loop"];
+    // The reset publishes an empty summary at once; the next refreshes (10 Hz) count from
+    // zero, so a status read soon after shows far fewer ticks than before (< 0.5 s of them).
+    assert!(u(&l["ticks"]) < 250, "{after:#}");
+    assert_eq!(u(&l["overruns"]), 0, "{after:#}");
+    assert_eq!(
+        u(&after["host"]["accepted"]),
+        accepted,
+        "packet counters are kept"
+    );
+    // It keeps counting from zero: 0.5 s more at 500 Hz is 250 ticks.
+    std::thread::sleep(Duration::from_millis(600));
+    let later = d.status().unwrap();
+    let n = u(&later["loop"]["ticks"]);
+    assert!(
+        (150..=400).contains(&n),
+        "{n} ticks in ~0.5 s after the reset"
+    );
+    assert!(f(&later["loop"]["lateness_us"]["p99"]) >= 0.0);
+    d.call("park").expect("park");
+    d.wait_parked_commands(Duration::from_secs(10));
+    d.finish();
+}
+
 // ---------------------------------------------------------------------------------------
 // The benchmark command itself (smoke test: one short case, JSON)
 // ---------------------------------------------------------------------------------------
 
 #[test]
 fn bench_reports_every_figure_as_json() {
-    let _g = light();
+    // The case includes a flood window: it loads the machine.
+    let _g = heavy();
     let out = Command::new(BIN)
         .args([
             "bench",
             "--seconds",
+            "1",
+            "--windows",
             "1",
             "--rates",
             "500",
@@ -817,7 +861,6 @@ fn bench_reports_every_figure_as_json() {
             "sleep",
             "--priorities",
             "normal",
-            "--no-flood",
             "--no-cyclictest",
             "--json",
         ])
@@ -832,17 +875,27 @@ fn bench_reports_every_figure_as_json() {
         String::from_utf8_lossy(&out.stderr)
     );
     let r: Value = serde_json::from_str(&stdout).expect("bench --json is JSON");
+    // One daemon run: the quiet case and the flood case, from interleaved windows.
     let cases = r["cases"].as_array().unwrap();
-    assert_eq!(cases.len(), 1, "{r:#}");
-    let c = &cases[0];
-    assert_eq!(c["spec"]["rate_hz"], 500);
-    for k in ["p50", "p99", "max"] {
-        assert!(c["lateness_us"][k].as_f64().unwrap() >= 0.0, "{c:#}");
-        assert!(c["compute_us"][k].as_f64().unwrap() > 0.0, "{c:#}");
-        assert!(c["latency_us"][k].as_f64().unwrap() > 0.0, "{c:#}");
+    assert_eq!(cases.len(), 2, "{r:#}");
+    for (c, flood) in cases.iter().zip([false, true]) {
+        assert_eq!(c["spec"]["rate_hz"], 500);
+        assert_eq!(c["spec"]["flood"], flood, "{c:#}");
+        for k in ["p50", "p99", "max"] {
+            assert!(c["lateness_us"][k].as_f64().unwrap() >= 0.0, "{c:#}");
+            assert!(c["compute_us"][k].as_f64().unwrap() > 0.0, "{c:#}");
+            assert!(c["latency_us"][k].as_f64().unwrap() > 0.0, "{c:#}");
+        }
+        // One 1 s window at 500 Hz, counted from the reset (the engage ramp is not in it).
+        let ticks = u(&c["ticks"]);
+        assert!((450..=700).contains(&ticks), "{ticks}: {c:#}");
+        assert_eq!(c["window_lateness_p99_us"].as_array().unwrap().len(), 1);
+        assert_eq!(c["state"], "engaged", "{c:#}");
+        assert!(u(&c["host_accepted"]) >= 100, "{c:#}");
     }
-    // ≥ 1 s engaged at 500 Hz, plus the engage ramp.
-    assert!(u(&c["ticks"]) >= 500, "{c:#}");
-    assert_eq!(c["state"], "engaged", "{c:#}");
-    assert!(u(&c["host_accepted"]) >= 100, "{c:#}");
+    assert!(u(&cases[1]["flood_sent"]) > 10_000, "{:#}", cases[1]);
+    assert_eq!(u(&cases[0]["flood_sent"]), 0);
+    assert_eq!(r["flood_effect"].as_array().unwrap().len(), 1, "{r:#}");
+    let t = &r["latency_target"].as_array().unwrap()[0];
+    assert_eq!(f(&t["target_us"]), 2100.0, "{t}");
 }

@@ -33,7 +33,7 @@ pub const MAX_LINE_BYTES: usize = 64 * 1024;
 pub const MAX_SUBSCRIBE_HZ: f64 = 100.0;
 
 /// Every command name, as on the wire.
-pub const COMMANDS: [&str; 11] = [
+pub const COMMANDS: [&str; 12] = [
     "hello",
     "status",
     "engage",
@@ -45,6 +45,7 @@ pub const COMMANDS: [&str; 11] = [
     "set-params",
     "subscribe",
     "unsubscribe",
+    "reset-stats",
 ];
 
 /// One request line.
@@ -113,6 +114,10 @@ pub enum Command {
     },
     /// Stop the pushes; answered with [`SubscribeResult`] `{"rate_hz": 0}`.
     Unsubscribe,
+    /// Forget the loop statistics (the `loop` histograms and counters and `latency_us`;
+    /// the packet counters are kept), e.g. after a benchmark's warm-up. Answered with
+    /// [`ResetStatsResult`] once the pipeline thread has reset them.
+    ResetStats,
 }
 
 impl Command {
@@ -130,6 +135,7 @@ impl Command {
             Command::SetParams { .. } => "set-params",
             Command::Subscribe { .. } => "subscribe",
             Command::Unsubscribe => "unsubscribe",
+            Command::ResetStats => "reset-stats",
         }
     }
 }
@@ -436,6 +442,14 @@ pub struct ParamsResult {
     pub blending: bool,
 }
 
+/// Result of `reset-stats`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ResetStatsResult {
+    /// `loop.ticks` before the reset, as of the last status summary (refreshed at 10 Hz);
+    /// the status counts from 0 after it.
+    pub ticks_before: u64,
+}
+
 /// Result of `subscribe`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SubscribeResult {
@@ -634,6 +648,7 @@ mod tests {
             Command::Resume,
             Command::GetParams,
             Command::Unsubscribe,
+            Command::ResetStats,
         ] {
             let line = to_line(&Request::new(c.clone()));
             assert!(line.ends_with('\n'));

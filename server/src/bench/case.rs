@@ -1,7 +1,14 @@
 //! One benchmark case: the real daemon (`motiond run`, a child process of this binary) with
-//! `motiond sim-base` as its driver and a host sender streaming the sample flight, engaged
-//! for the set time, optionally under a malformed-packet flood; the figures are read from the
-//! daemon's own status (its HDR histograms).
+//! `motiond sim-base` as its driver and a host sender streaming the sample flight, engaged,
+//! measured in windows; the figures are read from the daemon's own status (its HDR
+//! histograms), which `reset-stats` clears at the start of each window, so the start-up and
+//! the engage ramp are not in them.
+//!
+//! With the flood, one daemon run alternates quiet and flood windows (quiet first), so the
+//! two conditions are compared on the same process, placement and minute of the VM's life:
+//! the flood's effect is the median over the flood windows against the median over the quiet
+//! ones. A case's percentiles are the median over its windows of each window's percentile;
+//! its max is the largest of the windows'.
 
 use std::io::{BufRead, BufReader, Write};
 use std::net::{SocketAddr, TcpStream, UdpSocket};
@@ -21,6 +28,10 @@ use crate::sim::flight::Flight;
 /// Malformed datagrams per second of the flood (issue 7).
 pub const FLOOD_PPS: f64 = 100_000.0;
 
+/// How long after a window the status is read: the daemon refreshes its summary at 10 Hz.
+/// The window's condition (flood or quiet) is kept meanwhile.
+const SUMMARY_REFRESH: Duration = Duration::from_millis(150);
+
 /// What one case runs.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct CaseSpec {
@@ -30,8 +41,11 @@ pub struct CaseSpec {
     /// SCHED_FIFO priority (None: normal scheduling).
     pub priority: Option<u32>,
     pub flood: bool,
+    /// Seconds measured (the sum of the case's windows).
     pub seconds: f64,
     pub host_hz: f64,
+    /// Measurement windows of this case.
+    pub windows: u32,
 }
 
 /// Percentiles in µs.
@@ -76,6 +90,62 @@ pub struct CaseResult {
     /// The state at the end ("engaged" unless something went wrong).
     pub state: String,
     pub fault: Option<String>,
+    /// p99 lateness of each window, µs (in order).
+    pub window_lateness_p99_us: Vec<f64>,
+    /// p99 host → driver latency of each window, µs.
+    pub window_latency_p99_us: Vec<f64>,
+}
+
+/// The figures of one window, from the status read just after it.
+#[derive(Debug, Clone, Copy)]
+struct Window {
+    lateness: Pct,
+    compute: Option<Pct>,
+    latency: Option<Pct>,
+    ticks: u64,
+    overruns: u64,
+    skipped: u64,
+    caught_up: u64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// The case's percentiles: the median over the windows of each one, the largest max.
+fn combine(ps: &[Pct]) -> Option<Pct> {
+    if ps.is_empty() {
+        return None;
+    }
+    let p999: Vec<f64> = ps.iter().filter_map(|p| p.p999).collect();
+    Some(Pct {
+        p50: median(ps.iter().map(|p| p.p50).collect()),
+        p99: median(ps.iter().map(|p| p.p99).collect()),
+        p999: (!p999.is_empty()).then(|| median(p999)),
+        max: ps.iter().map(|p| p.max).fold(0.0, f64::max),
+    })
+}
+
+/// Clear the statistics, wait `length` (plus the summary refresh), read them.
+fn measure_window(control: u16, length: Duration) -> anyhow::Result<Window> {
+    call(control, "reset-stats")?;
+    std::thread::sleep(length + SUMMARY_REFRESH);
+    let s = call(control, "status")?;
+    let l = &s["loop"];
+    Ok(Window {
+        lateness: Pct::from(&l["lateness_us"]).context("status lacks loop.lateness_us")?,
+        compute: Pct::from(&l["compute_us"]),
+        latency: Pct::from(&s["latency_us"]),
+        ticks: l["ticks"].as_u64().unwrap_or(0),
+        overruns: l["overruns"].as_u64().unwrap_or(0),
+        skipped: l["skipped_ticks"].as_u64().unwrap_or(0),
+        caught_up: s["caught_up_ticks"].as_u64().unwrap_or(0),
+    })
 }
 
 fn free_udp() -> anyhow::Result<u16> {
@@ -237,12 +307,15 @@ fn flooder(to: SocketAddr) -> anyhow::Result<Sender> {
     })
 }
 
-/// Run one case.
+/// Run one case: `spec.windows` windows of `spec.seconds / spec.windows` each; with `flood`,
+/// as many flood windows again, interleaved (quiet, flood, quiet, …). Returns the quiet case
+/// and, with `flood`, the flood case (`spec.flood` set).
 pub fn run(
     spec: CaseSpec,
+    flood: bool,
     exe: &std::path::Path,
     dir: &std::path::Path,
-) -> anyhow::Result<CaseResult> {
+) -> anyhow::Result<Vec<CaseResult>> {
     let (host, cmd, fb, control) = (free_udp()?, free_udp()?, free_udp()?, free_tcp()?);
     let config = format!(
         r#"# motiond bench case
@@ -284,7 +357,7 @@ filter = "info"
         spec.timing,
         spec.priority
             .map_or("normal".to_string(), |p| format!("fifo{p}")),
-        if spec.flood { "-flood" } else { "" }
+        if flood { "-flood" } else { "" }
     );
     let path: PathBuf = dir.join(format!("{name}.toml"));
     std::fs::write(&path, config).with_context(|| format!("writing {}", path.display()))?;
@@ -292,6 +365,7 @@ filter = "info"
     let log = std::fs::File::create(&log_path)?;
     let mut kids = Kids(Vec::new());
     // The daemon first (it is what the sim-base's feedback goes to), then the base.
+    let total_s = spec.seconds * if flood { 2.0 } else { 1.0 };
     kids.0.push(
         Command::new(exe)
             .args(["run", "--config"])
@@ -309,7 +383,7 @@ filter = "info"
             .arg("--feedback-to")
             .arg(format!("127.0.0.1:{fb}"))
             .args(["--rate", "1000", "--no-stdin", "--quiet", "--duration"])
-            .arg(format!("{}", spec.seconds + 60.0))
+            .arg(format!("{}", total_s + 60.0))
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -328,35 +402,87 @@ filter = "info"
     let _ = wait_status(control, Duration::from_secs(15), |s| {
         s["state"] == "engaged" || s["state"] == "fault"
     });
-    let flood = if spec.flood { Some(flooder(to)?) } else { None };
-    std::thread::sleep(Duration::from_secs_f64(spec.seconds));
-    let (flood_sent, flood_time) = flood.map(Sender::finish).unwrap_or_default();
-    // The status summary is refreshed at 10 Hz.
-    std::thread::sleep(Duration::from_millis(150));
+    let windows = spec.windows.max(1);
+    let length = Duration::from_secs_f64(spec.seconds / f64::from(windows));
+    let (mut quiet, mut flooded) = (Vec::new(), Vec::new());
+    let (mut flood_sent, mut flood_time) = (0u64, Duration::ZERO);
+    for _ in 0..windows {
+        quiet.push(measure_window(control, length)?);
+        if flood {
+            let flooder = flooder(to)?;
+            let w = measure_window(control, length);
+            let (sent, time) = flooder.finish();
+            flooded.push(w?);
+            flood_sent += sent;
+            flood_time += time;
+        }
+    }
     let s = call(control, "status")?;
     drop(sender);
     drop(kids);
     let log = std::fs::read_to_string(&log_path).unwrap_or_default();
-    let l = &s["loop"];
-    Ok(CaseResult {
-        spec,
-        realtime: log.contains("realtime=true"),
-        lateness_us: Pct::from(&l["lateness_us"]).context("status lacks loop.lateness_us")?,
-        compute_us: Pct::from(&l["compute_us"]),
-        latency_us: Pct::from(&s["latency_us"]),
-        ticks: l["ticks"].as_u64().unwrap_or(0),
-        overruns: l["overruns"].as_u64().unwrap_or(0),
-        skipped_ticks: l["skipped_ticks"].as_u64().unwrap_or(0),
-        caught_up_ticks: s["caught_up_ticks"].as_u64().unwrap_or(0),
-        host_accepted: s["host"]["accepted"].as_u64().unwrap_or(0),
-        host_rejected: s["host"]["rejected"].as_u64().unwrap_or(0),
-        flood_sent,
-        flood_pps: if flood_time.is_zero() {
-            0.0
-        } else {
-            flood_sent as f64 / flood_time.as_secs_f64()
-        },
-        state: s["state"].as_str().unwrap_or("?").to_owned(),
-        fault: s["fault"]["kind"].as_str().map(str::to_owned),
-    })
+    let realtime = log.contains("realtime=true");
+    let result = |windows: &[Window], flood: bool| -> anyhow::Result<CaseResult> {
+        let lateness: Vec<Pct> = windows.iter().map(|w| w.lateness).collect();
+        let compute: Vec<Pct> = windows.iter().filter_map(|w| w.compute).collect();
+        let latency: Vec<Pct> = windows.iter().filter_map(|w| w.latency).collect();
+        let sum = |f: fn(&Window) -> u64| windows.iter().map(f).sum::<u64>();
+        Ok(CaseResult {
+            spec: CaseSpec { flood, ..spec },
+            realtime,
+            lateness_us: combine(&lateness).context("no window measured")?,
+            compute_us: combine(&compute),
+            latency_us: combine(&latency),
+            ticks: sum(|w| w.ticks),
+            overruns: sum(|w| w.overruns),
+            skipped_ticks: sum(|w| w.skipped),
+            caught_up_ticks: sum(|w| w.caught_up),
+            host_accepted: s["host"]["accepted"].as_u64().unwrap_or(0),
+            host_rejected: s["host"]["rejected"].as_u64().unwrap_or(0),
+            flood_sent: if flood { flood_sent } else { 0 },
+            flood_pps: if flood && !flood_time.is_zero() {
+                flood_sent as f64 / flood_time.as_secs_f64()
+            } else {
+                0.0
+            },
+            state: s["state"].as_str().unwrap_or("?").to_owned(),
+            fault: s["fault"]["kind"].as_str().map(str::to_owned),
+            window_lateness_p99_us: lateness.iter().map(|p| p.p99).collect(),
+            window_latency_p99_us: latency.iter().map(|p| p.p99).collect(),
+        })
+    };
+    let mut out = vec![result(&quiet, false)?];
+    if flood {
+        out.push(result(&flooded, true)?);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pct(p50: f64, p99: f64, max: f64) -> Pct {
+        Pct {
+            p50,
+            p99,
+            p999: None,
+            max,
+        }
+    }
+
+    #[test]
+    fn windows_combine_by_median_and_largest_max() {
+        let c = combine(&[
+            pct(1.0, 10.0, 50.0),
+            pct(3.0, 30.0, 40.0),
+            pct(2.0, 900.0, 990.0),
+        ])
+        .unwrap();
+        assert_eq!((c.p50, c.p99, c.max), (2.0, 30.0, 990.0));
+        assert_eq!(c.p999, None);
+        let c = combine(&[pct(1.0, 10.0, 50.0), pct(3.0, 30.0, 40.0)]).unwrap();
+        assert_eq!((c.p50, c.p99, c.max), (2.0, 20.0, 50.0));
+        assert!(combine(&[]).is_none());
+    }
 }

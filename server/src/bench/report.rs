@@ -21,6 +21,8 @@ pub struct Report {
     pub ratios: Vec<Ratio>,
     /// p99 lateness under the flood / without, same rate, mode and priority.
     pub flood_effect: Vec<FloodEffect>,
+    /// p99 host → driver latency against one tick + 100 µs, per case.
+    pub latency_target: Vec<LatencyTarget>,
     pub alloc: Option<AllocReport>,
 }
 
@@ -32,13 +34,28 @@ pub struct Ratio {
     pub ratio: f64,
 }
 
+/// The flood's effect, from the interleaved windows of one daemon run.
 #[derive(Debug, Clone, Serialize)]
 pub struct FloodEffect {
     pub case: String,
+    /// Median over the quiet windows of their p99 lateness, µs.
     pub p99_us: f64,
+    /// The same over the flood windows.
     pub flood_p99_us: f64,
     /// (flood − quiet) / quiet.
     pub change: f64,
+    /// Median p99 host → driver latency, quiet and under the flood, µs.
+    pub latency_p99_us: Option<f64>,
+    pub flood_latency_p99_us: Option<f64>,
+}
+
+/// The host → driver latency target: one tick + 100 µs (issue 7).
+#[derive(Debug, Clone, Serialize)]
+pub struct LatencyTarget {
+    pub case: String,
+    pub p99_us: f64,
+    pub target_us: f64,
+    pub met: bool,
 }
 
 /// The short name of a case.
@@ -59,7 +76,17 @@ impl Report {
     pub fn derive(&mut self) {
         self.ratios.clear();
         self.flood_effect.clear();
+        self.latency_target.clear();
         for c in &self.cases {
+            if let Some(l) = c.latency_us {
+                let target_us = 1e6 / f64::from(c.spec.rate_hz) + 100.0;
+                self.latency_target.push(LatencyTarget {
+                    case: case_name(c),
+                    p99_us: l.p99,
+                    target_us,
+                    met: l.p99 <= target_us,
+                });
+            }
             let period_us = (1e6 / f64::from(c.spec.rate_hz)).round() as u64;
             if let Some(ct) = self
                 .cyclictest
@@ -86,6 +113,8 @@ impl Report {
                         flood_p99_us: c.lateness_us.p99,
                         change: (c.lateness_us.p99 - q.lateness_us.p99)
                             / q.lateness_us.p99.max(1e-3),
+                        latency_p99_us: q.latency_us.map(|p| p.p99),
+                        flood_latency_p99_us: c.latency_us.map(|p| p.p99),
                     });
                 }
             }
@@ -106,7 +135,7 @@ impl Report {
                 "not permitted"
             }
         );
-        let _ = writeln!(s, "lateness, compute, latency in µs (the daemon's HDR histograms; latency = host packet → driver command)");
+        let _ = writeln!(s, "lateness, compute, latency in µs (the daemon's HDR histograms, cleared at each window's start; median over the windows, max of them; latency = host packet → driver command)");
         let _ = writeln!(
             s,
             "{:<26} {:>7} {:>7} {:>7} {:>8} | {:>6} {:>6} | {:>7} {:>7} | {:>6} {:>5} {:>6} {:>9}",
@@ -188,15 +217,34 @@ impl Report {
             );
         }
         if !self.flood_effect.is_empty() {
-            let _ = writeln!(s, "\nthe flood's effect on p99 lateness (target ≤ +20 %):");
+            let _ = writeln!(
+                s,
+                "\nthe flood's effect on p99 lateness, median over interleaved windows (target ≤ +20 %):"
+            );
             for e in &self.flood_effect {
                 let _ = writeln!(
                     s,
-                    "  {:<26} {:>7.1} → {:>7.1} µs ({:+.0} %)",
+                    "  {:<26} {:>7.1} → {:>7.1} µs ({:+.0} %); latency p99 {} → {} µs",
                     e.case,
                     e.p99_us,
                     e.flood_p99_us,
-                    100.0 * e.change
+                    100.0 * e.change,
+                    e.latency_p99_us.map_or("-".into(), |v| format!("{v:.0}")),
+                    e.flood_latency_p99_us
+                        .map_or("-".into(), |v| format!("{v:.0}")),
+                );
+            }
+        }
+        if !self.latency_target.is_empty() {
+            let _ = writeln!(s, "\nhost → driver latency p99 against one tick + 100 µs:");
+            for t in &self.latency_target {
+                let _ = writeln!(
+                    s,
+                    "  {:<26} {:>7.0} / {:>5.0} µs {}",
+                    t.case,
+                    t.p99_us,
+                    t.target_us,
+                    if t.met { "met" } else { "NOT MET" }
                 );
             }
         }

@@ -4,11 +4,12 @@
 //!
 //! For each rate × timing mode × priority (SCHED_FIFO only where permitted) it runs `motiond
 //! run` as a child of this binary with `motiond sim-base` and a host sender (the sample
-//! flight at `--host-hz`), engaged, for `--seconds`, and again under the malformed flood
-//! (100 k datagrams/s); where `cyclictest` is installed it runs it for as long at each
-//! interval and priority and prints our p99 lateness over its p99. The figures are the
-//! daemon's status histograms, which include the start-up and the engage ramp (there is no
-//! control command to reset them).
+//! flight at `--host-hz`), engaged, for `--seconds` in `--windows` windows, and as long again
+//! under the malformed flood (100 k datagrams/s), the flood windows interleaved with the
+//! quiet ones in the same daemon run (`bench::case`); where `cyclictest` is installed it runs
+//! it for as long at each interval and priority and prints our p99 lateness over its p99. The
+//! figures are the daemon's status histograms, cleared by `reset-stats` at the start of each
+//! window: the start-up and the engage ramp are not in them.
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -51,6 +52,9 @@ pub struct Args {
     /// Host packets per second.
     #[arg(long, default_value_t = 120.0)]
     pub host_hz: f64,
+    /// Measurement windows per case (and as many flood windows, interleaved).
+    #[arg(long, default_value_t = 5)]
+    pub windows: u32,
     /// Run the allocation check over this many steady-state ticks (at 1 kHz) instead of
     /// the timing cases; exits 1 if the pipeline thread allocated.
     #[arg(long, value_name = "N")]
@@ -64,6 +68,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     if !(args.seconds.is_finite() && args.seconds >= 1.0 && args.seconds <= 3600.0) {
         bail!("--seconds: {} is outside 1..=3600", args.seconds);
+    }
+    if !(1..=100).contains(&args.windows) || args.seconds / f64::from(args.windows) < 0.5 {
+        bail!(
+            "--windows: {} windows of {} s in all: each must be at least 0.5 s, at most 100 windows",
+            args.windows,
+            args.seconds
+        );
     }
     for m in &args.modes {
         if m != "sleep" && m != "spin" {
@@ -91,32 +102,30 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         cyclictest: Vec::new(),
         ratios: Vec::new(),
         flood_effect: Vec::new(),
+        latency_target: Vec::new(),
         alloc: None,
-    };
-    let floods: &[bool] = if args.no_flood {
-        &[false]
-    } else {
-        &[false, true]
     };
     for &rate_hz in &args.rates {
         for mode in &args.modes {
             for &priority in &priorities {
-                for &flood in floods {
-                    let spec = CaseSpec {
-                        rate_hz,
-                        timing: if mode == "spin" { "spin" } else { "sleep" },
-                        priority,
-                        flood,
-                        seconds: args.seconds,
-                        host_hz: args.host_hz,
-                    };
-                    if !args.json {
-                        eprintln!("bench: {spec:?}");
-                    }
-                    let r = case::run(spec, &exe, &dir)
-                        .with_context(|| format!("case {spec:?} (logs in {})", dir.display()))?;
-                    report.cases.push(r);
+                let spec = CaseSpec {
+                    rate_hz,
+                    timing: if mode == "spin" { "spin" } else { "sleep" },
+                    priority,
+                    flood: false,
+                    seconds: args.seconds,
+                    host_hz: args.host_hz,
+                    windows: args.windows,
+                };
+                if !args.json {
+                    eprintln!(
+                        "bench: {spec:?}{}",
+                        if args.no_flood { "" } else { " + flood" }
+                    );
                 }
+                let r = case::run(spec, !args.no_flood, &exe, &dir)
+                    .with_context(|| format!("case {spec:?} (logs in {})", dir.display()))?;
+                report.cases.extend(r);
             }
         }
     }

@@ -53,6 +53,8 @@ pub enum Action {
     Hold,
     Resume,
     Reset,
+    /// Forget the loop statistics (lateness, compute, latency, overruns).
+    ResetStats,
     Params,
     Watch,
 }
@@ -195,6 +197,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         Action::Hold => Command::Hold,
         Action::Resume => Command::Resume,
         Action::Reset => Command::ResetFault,
+        Action::ResetStats => Command::ResetStats,
         Action::Params if args.set.is_empty() => Command::GetParams,
         Action::Params => Command::SetParams {
             params: parse_sets(&args.set)?,
@@ -242,6 +245,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             format!(
                 "{}\n",
                 serde_json::to_string_pretty(v.get("params").unwrap_or(v)).unwrap_or_default()
+            )
+        }),
+        Action::ResetStats => print_response(&r, args.json, |v| {
+            format!(
+                "loop statistics reset (after {} ticks)\n",
+                v.get("ticks_before").and_then(Value::as_u64).unwrap_or(0)
             )
         }),
         _ => print_response(&r, args.json, state_human),

@@ -20,7 +20,8 @@ use motiond_config::ControlSection;
 use motiond_core::washout::WashoutParams;
 use motiond_protocol::control::{
     parse_request, to_line, token_matches, Command, ErrorCode, Event, EventKind, HelloResult,
-    ParamsResult, Response, StateResult, SubscribeResult, MAX_SUBSCRIBE_HZ, PROTOCOL_VERSION,
+    ParamsResult, ResetStatsResult, Response, StateResult, SubscribeResult, MAX_SUBSCRIBE_HZ,
+    PROTOCOL_VERSION,
 };
 use serde_json::{Map, Value};
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
@@ -35,6 +36,9 @@ use crate::safety;
 
 /// How long a state command waits for the pipeline's acknowledgement.
 const ACK_TIMEOUT: Duration = Duration::from_secs(2);
+/// How many 1 ms polls `reset-stats` waits for the pipeline thread to take the reset (it
+/// does at its next wake-up: ≤ 33 ms at the slowest rate, 30 Hz).
+const RESET_WAIT_POLLS: u32 = 500;
 /// How long one write to a client may take.
 const WRITE_TIMEOUT: Duration = Duration::from_secs(2);
 
@@ -361,6 +365,22 @@ async fn handle(ctx: &ControlContext, id: Option<u64>, cmd: Command) -> Response
             Some(s) => Response::ok(id, &s),
             None => Response::error(id, ErrorCode::Internal, "no status from the pipeline"),
         },
+        Command::ResetStats => {
+            let ticks_before = snap.stats.ticks;
+            ctx.pipeline.request_stats_reset();
+            // The pipeline thread takes it at its next wake-up (≤ one tick).
+            for _ in 0..RESET_WAIT_POLLS {
+                if !ctx.pipeline.stats_reset_pending() {
+                    return Response::ok(id, &ResetStatsResult { ticks_before });
+                }
+                tokio::time::sleep(Duration::from_millis(1)).await;
+            }
+            Response::error(
+                id,
+                ErrorCode::Internal,
+                "the pipeline did not take the reset",
+            )
+        }
         Command::GetParams => Response::ok(
             id,
             &ParamsResult {

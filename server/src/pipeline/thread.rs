@@ -69,6 +69,16 @@ pub struct Shared {
 }
 
 impl Shared {
+    /// Ask the pipeline thread to forget its loop statistics at its next wake-up.
+    pub fn request_stats_reset(&self) {
+        self.reset_stats.store(true, Ordering::Release);
+    }
+
+    /// Whether a requested reset has not been done yet.
+    pub fn stats_reset_pending(&self) -> bool {
+        self.reset_stats.load(Ordering::Acquire)
+    }
+
     /// The newest snapshot (retrying a few times; a snapshot is a ~2 kB copy).
     pub fn status(&self) -> Option<Snapshot> {
         (0..16).find_map(|_| self.snapshot.read())
@@ -138,9 +148,9 @@ impl Pipeline {
     }
 
     /// Forget the loop statistics (e.g. after a benchmark's warm-up).
-    #[allow(dead_code)] // API for `motiond bench` and the tests
+    #[allow(dead_code)] // API for the tests
     pub fn reset_stats(&self) {
-        self.shared.reset_stats.store(true, Ordering::Release);
+        self.shared.request_stats_reset();
     }
 
     /// Whether the thread is still running.
@@ -264,8 +274,12 @@ fn run(
         let deadline = epoch + next * period_ns;
         wait_until(deadline, settings.timing);
         let woke = now_ns();
-        if shared.reset_stats.swap(false, Ordering::AcqRel) {
+        if shared.reset_stats.load(Ordering::Acquire) {
+            // Zeroing the three histograms takes some µs, before this wake-up's lateness is
+            // recorded; the empty summary is published with this tick's snapshot.
             stats.reset();
+            summary = stats.summary();
+            shared.reset_stats.store(false, Ordering::Release);
         }
         stats.record_lateness(woke.saturating_sub(deadline));
 
