@@ -284,6 +284,8 @@ fn an_existing_output_is_replaced_exactly_and_kept_on_bad_input() {
         want,
         "a bad input touched the output"
     );
+    // Not a regular file: nothing to cut.
+    ok(&replay(&input, Path::new("/dev/null"), &[]));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

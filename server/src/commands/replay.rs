@@ -212,7 +212,13 @@ fn write_batches(
         full,
         empty,
     );
-    let cut = file.set_len(written.get());
+    // Only a regular file has a length to cut (not /dev/null, a pipe or a terminal).
+    let regular = file.metadata().map(|m| m.file_type().is_file());
+    let cut = match regular {
+        Ok(true) => file.set_len(written.get()),
+        Ok(false) => Ok(()),
+        Err(e) => Err(e),
+    };
     result.and(cut)
 }
 
