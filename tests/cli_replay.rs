@@ -284,6 +284,30 @@ fn an_existing_output_is_replaced_exactly_and_kept_on_bad_input() {
         want,
         "a bad input touched the output"
     );
+    // A long input is parsed while the trim runs: a bad row late in it (line 4001 of 4502),
+    // or time going back in the middle, still fails with its line number and leaves the
+    // output untouched.
+    let full = std::fs::read_to_string(FLIGHT).unwrap();
+    let mut lines: Vec<String> = full.lines().map(String::from).collect();
+    lines[4000] = lines[4000].replacen(',', ",x", 2);
+    let bad = dir.join("bad-late.csv");
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let out = replay(&bad, &old, &[]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("line 4001"), "{err}");
+    assert_eq!(std::fs::read(&old).unwrap(), want, "a bad input touched the output");
+    let mut lines: Vec<String> = full.lines().map(String::from).collect();
+    for l in &mut lines[2200..2400] {
+        let (_, rest) = l.split_once(',').unwrap();
+        *l = format!("1.0,{rest}");
+    }
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let out = replay(&bad, &old, &[]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("does not increase"), "{err}");
+    assert_eq!(std::fs::read(&old).unwrap(), want);
     // Not a regular file: nothing to cut.
     ok(&replay(&input, Path::new("/dev/null"), &[]));
     let _ = std::fs::remove_dir_all(&dir);
