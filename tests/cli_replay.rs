@@ -296,7 +296,11 @@ fn an_existing_output_is_replaced_exactly_and_kept_on_bad_input() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("line 4001"), "{err}");
-    assert_eq!(std::fs::read(&old).unwrap(), want, "a bad input touched the output");
+    assert_eq!(
+        std::fs::read(&old).unwrap(),
+        want,
+        "a bad input touched the output"
+    );
     let mut lines: Vec<String> = full.lines().map(String::from).collect();
     for l in &mut lines[2200..2400] {
         let (_, rest) = l.split_once(',').unwrap();

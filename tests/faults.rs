@@ -890,6 +890,8 @@ fn bench_reports_every_figure_as_json() {
         let ticks = u(&c["ticks"]);
         assert!((450..=700).contains(&ticks), "{ticks}: {c:#}");
         assert_eq!(c["window_lateness_p99_us"].as_array().unwrap().len(), 1);
+        let steal = f(&c["steal_pct"]);
+        assert!((0.0..=100.0).contains(&steal), "steal {steal}: {c:#}");
         assert_eq!(c["state"], "engaged", "{c:#}");
         assert!(u(&c["host_accepted"]) >= 100, "{c:#}");
     }

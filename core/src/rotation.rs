@@ -10,7 +10,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::sincos::sin_cos;
 
-/// Sines and cosines of the three Euler angles, computed once per pose.
+/// Sines and cosines of the three Euler angles, computed once per pose ([`crate::sincos`]).
 #[derive(Debug, Clone, Copy)]
 pub struct EulerTrig {
     pub spsi: f64,

@@ -184,7 +184,7 @@ pub struct WashoutParams {
 #[serde(rename_all = "snake_case")]
 pub enum LimitPrediction {
     /// The seed's Appendix A prediction from the longest and the shortest leg
-    /// (`limits::predict_both`, ≈ 130 ns). It can be optimistic when a third leg reaches its
+    /// (`limits::predict_both`, ≈ 100 ns). It can be optimistic when a third leg reaches its
     /// end first (measured on the Langley base: up to 0.32 m near neutral, 2.4 m at the edge
     /// of the workspace); the LF divisors, the length guard and the daemon's output limiter
     /// absorb that.

@@ -90,6 +90,10 @@ pub struct CaseResult {
     /// The state at the end ("engaged" unless something went wrong).
     pub state: String,
     pub fault: Option<String>,
+    /// CPU time the hypervisor gave to other guests during the windows ("steal" in
+    /// /proc/stat), % of all CPU time: where it is more than a few %, the timing figures
+    /// measure the host, not motiond.
+    pub steal_pct: Option<f64>,
     /// p99 lateness of each window, µs (in order).
     pub window_lateness_p99_us: Vec<f64>,
     /// p99 host → driver latency of each window, µs.
@@ -106,6 +110,23 @@ struct Window {
     overruns: u64,
     skipped: u64,
     caught_up: u64,
+    /// (steal, total) CPU time over the window, in /proc/stat ticks.
+    cpu: Option<(u64, u64)>,
+}
+
+/// (steal, total) CPU time since boot, in /proc/stat ticks (the `cpu` line).
+fn cpu_times() -> Option<(u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let line = stat.lines().next()?.strip_prefix("cpu ")?;
+    let fields: Vec<u64> = line
+        .split_whitespace()
+        .map(str::parse)
+        .collect::<Result<_, _>>()
+        .ok()?;
+    // user nice system idle iowait irq softirq steal [guest guest_nice], the guest times
+    // being already inside user and nice.
+    let steal = *fields.get(7)?;
+    Some((steal, fields.iter().take(8).sum()))
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -134,8 +155,10 @@ fn combine(ps: &[Pct]) -> Option<Pct> {
 /// Clear the statistics, wait `length` (plus the summary refresh), read them.
 fn measure_window(control: u16, length: Duration) -> anyhow::Result<Window> {
     call(control, "reset-stats")?;
+    let before = cpu_times();
     std::thread::sleep(length + SUMMARY_REFRESH);
     let s = call(control, "status")?;
+    let after = cpu_times();
     let l = &s["loop"];
     Ok(Window {
         lateness: Pct::from(&l["lateness_us"]).context("status lacks loop.lateness_us")?,
@@ -145,6 +168,9 @@ fn measure_window(control: u16, length: Duration) -> anyhow::Result<Window> {
         overruns: l["overruns"].as_u64().unwrap_or(0),
         skipped: l["skipped_ticks"].as_u64().unwrap_or(0),
         caught_up: s["caught_up_ticks"].as_u64().unwrap_or(0),
+        cpu: before
+            .zip(after)
+            .map(|((s0, t0), (s1, t1))| (s1.saturating_sub(s0), t1.saturating_sub(t0))),
     })
 }
 
@@ -427,6 +453,10 @@ filter = "info"
         let compute: Vec<Pct> = windows.iter().filter_map(|w| w.compute).collect();
         let latency: Vec<Pct> = windows.iter().filter_map(|w| w.latency).collect();
         let sum = |f: fn(&Window) -> u64| windows.iter().map(f).sum::<u64>();
+        let (steal, total) = windows
+            .iter()
+            .filter_map(|w| w.cpu)
+            .fold((0, 0), |(s, t), (ds, dt)| (s + ds, t + dt));
         Ok(CaseResult {
             spec: CaseSpec { flood, ..spec },
             realtime,
@@ -447,6 +477,7 @@ filter = "info"
             },
             state: s["state"].as_str().unwrap_or("?").to_owned(),
             fault: s["fault"]["kind"].as_str().map(str::to_owned),
+            steal_pct: (total > 0).then(|| 100.0 * steal as f64 / total as f64),
             window_lateness_p99_us: lateness.iter().map(|p| p.p99).collect(),
             window_latency_p99_us: latency.iter().map(|p| p.p99).collect(),
         })
@@ -484,5 +515,11 @@ mod tests {
         let c = combine(&[pct(1.0, 10.0, 50.0), pct(3.0, 30.0, 40.0)]).unwrap();
         assert_eq!((c.p50, c.p99, c.max), (2.0, 20.0, 50.0));
         assert!(combine(&[]).is_none());
+    }
+
+    #[test]
+    fn steal_is_read_from_proc_stat() {
+        let (steal, total) = cpu_times().expect("/proc/stat has a cpu line");
+        assert!(total > 0 && steal <= total, "{steal} of {total}");
     }
 }

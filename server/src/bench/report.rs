@@ -135,10 +135,10 @@ impl Report {
                 "not permitted"
             }
         );
-        let _ = writeln!(s, "lateness, compute, latency in µs (the daemon's HDR histograms, cleared at each window's start; median over the windows, max of them; latency = host packet → driver command)");
+        let _ = writeln!(s, "lateness, compute, latency in µs (the daemon's HDR histograms, cleared at each window's start; median over the windows, max of them; latency = host packet → driver command; steal% = CPU time the hypervisor gave to other guests meanwhile)");
         let _ = writeln!(
             s,
-            "{:<26} {:>7} {:>7} {:>7} {:>8} | {:>6} {:>6} | {:>7} {:>7} | {:>6} {:>5} {:>6} {:>9}",
+            "{:<26} {:>7} {:>7} {:>7} {:>8} | {:>6} {:>6} | {:>7} {:>7} | {:>6} {:>5} {:>6} {:>9} {:>6}",
             "case",
             "late50",
             "late99",
@@ -151,7 +151,8 @@ impl Report {
             "overr",
             "skip",
             "ticks",
-            "flood/s"
+            "flood/s",
+            "steal%"
         );
         let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.0}"));
         let g = |p: Option<Pct>, which: fn(&Pct) -> f64| {
@@ -162,7 +163,7 @@ impl Report {
             let l = &c.lateness_us;
             let _ = writeln!(
                 s,
-                "{:<26} {:>7.1} {:>7.1} {:>7} {:>8.0} | {:>6} {:>6} | {:>7} {:>7} | {:>6} {:>5} {:>6} {:>9}{}",
+                "{:<26} {:>7.1} {:>7.1} {:>7} {:>8.0} | {:>6} {:>6} | {:>7} {:>7} | {:>6} {:>5} {:>6} {:>9} {:>6}{}",
                 format!("{}{}", case_name(c), if c.spec.priority.is_some() && !c.realtime { " (no rt)" } else { "" }),
                 l.p50,
                 l.p99,
@@ -176,6 +177,7 @@ impl Report {
                 c.skipped_ticks,
                 c.ticks,
                 if c.spec.flood { format!("{:.0}", c.flood_pps) } else { "-".into() },
+                c.steal_pct.map_or("-".into(), |v| format!("{v:.1}")),
                 match (&c.fault, c.state.as_str()) {
                     (Some(k), _) => format!("  FAULT {k}"),
                     (None, "engaged") => String::new(),
