@@ -101,6 +101,30 @@ fn writes_the_documented_columns_one_row_per_step_and_identical_bytes_twice() {
             assert!((2.6162..=4.1402).contains(l), "{l}");
         }
     }
+    assert_eq!(header.len(), 35, "{header:?}");
+    // --diagnostics adds the braking limits and the commanded rates and accelerations; the
+    // 35 standard columns are the same bytes.
+    let d = dir.join("d.csv");
+    ok(&replay(&input, &d, &["--diagnostics"]));
+    let diag = std::fs::read_to_string(&d).unwrap();
+    let dh: Vec<&str> = diag.lines().next().unwrap().split(',').collect();
+    assert_eq!(dh.len(), 50);
+    for col in ["xb_neg", "zb_pos", "xdot", "phidot", "xddot", "zddot"] {
+        assert!(dh.contains(&col), "missing {col}");
+    }
+    let standard_of = |line: &str| -> Vec<String> {
+        let f: Vec<&str> = line.split(',').collect();
+        let keep = |name: &str| header.contains(&name);
+        dh.iter()
+            .zip(f)
+            .filter(|(n, _)| keep(n))
+            .map(|(_, v)| v.to_string())
+            .collect()
+    };
+    for (a, b) in text.lines().skip(1).zip(diag.lines().skip(1)).step_by(97) {
+        let a: Vec<String> = a.split(',').map(String::from).collect();
+        assert_eq!(a, standard_of(b));
+    }
     // --rate changes the step count; 30 Hz is accepted.
     let c = dir.join("c.csv");
     ok(&replay(&input, &c, &["--rate", "30"]));

@@ -73,7 +73,7 @@ fn replay_io(c: &mut Criterion) {
     group.bench_function(
         "write: format the 737 replay at 500 Hz (37 501 rows)",
         |b| {
-            let mut f = writer::RowFormatter::with_capacity(writer::BUF_CAP * 2);
+            let mut f = writer::RowFormatter::new(writer::BUF_CAP * 2, writer::Columns::Standard);
             b.iter(|| {
                 for batch in rows.chunks(256) {
                     f.clear();

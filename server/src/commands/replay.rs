@@ -3,8 +3,9 @@
 //! Reads a flight CSV (`crate::flight::reader`), runs [`MotionPipeline`] (centroid
 //! transformation, the whole Figure 4 washout, braking with Appendix A's predicted limits,
 //! lead, actuator lengths, felt cue) at a fixed rate with the input held between samples, and
-//! writes one row per step (`crate::flight::writer`). Deterministic: identical bytes on every
-//! run. `--summary` prints the fidelity table, `--summary --json` the same as JSON.
+//! writes one row per step (`crate::flight::writer`: 35 columns, 50 with `--diagnostics`).
+//! Deterministic: identical bytes on every run. `--summary` prints the fidelity table,
+//! `--summary --json` the same as JSON.
 //! By default the seed's trim option runs first (hold mode on the first sample until the
 //! error signals vanish, at most [`MAX_TRIM_S`]); `--no-trim` starts from neutral.
 //!
@@ -34,7 +35,7 @@ use motiond_core::{AircraftState, Geometry};
 
 use crate::flight::fidelity::{FidelityRecorder, Summary, CHANNELS, DOFS};
 use crate::flight::writer::{RecordRow, RowFormatter};
-use crate::flight::{parse_flight, FlightError, FlightSample, RecordWriter};
+use crate::flight::{parse_flight, Columns, FlightError, FlightSample, RecordWriter};
 
 /// Arguments of `motiond replay`.
 #[derive(Debug, clap::Args)]
@@ -57,6 +58,10 @@ pub struct Args {
     /// With --summary: print it as JSON keyed by channel.
     #[arg(long, requires = "summary")]
     pub json: bool,
+    /// Also write the diagnostic columns: the limits braking used (`xb_neg … zb_pos`) and
+    /// the commanded rates and accelerations (`xdot … phidot`, `xddot … zddot`).
+    #[arg(long)]
+    pub diagnostics: bool,
     /// Start from neutral instead of using the seed's trim option (hold-mode iteration of
     /// θ, φ on the first sample until the error signals vanish, before the first row).
     #[arg(long)]
@@ -95,6 +100,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .then(|| FidelityRecorder::new(args.rate, (l_min, l_max), StandardLimits::table_i()));
 
     // Full batches go to the writer thread; emptied ones come back for reuse.
+    let columns = if args.diagnostics {
+        Columns::Diagnostics
+    } else {
+        Columns::Standard
+    };
     let (full_tx, full_rx) = mpsc::sync_channel::<Batch>(IN_FLIGHT);
     let (empty_tx, empty_rx) = mpsc::channel::<Batch>();
     let written = std::thread::scope(|scope| {
@@ -107,7 +117,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 .truncate(false)
                 .open(output)
                 .with_context(|| format!("cannot create {}", output.display()))?;
-            write_batches(&file, full_rx, empty_tx)
+            write_batches(&file, columns, full_rx, empty_tx)
                 .with_context(|| format!("cannot write {}", output.display()))
         });
         let h = pipeline.step_s();
@@ -151,7 +161,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 // The writer is behind: format this batch here (a step costs about half the
                 // formatting of its row, 350 ns against 650 ns), then wait for room.
                 Err(TrySendError::Full(Batch::Rows(mut full))) => {
-                    let mut bytes: Box<RowFormatter> = spare_bytes.pop().unwrap_or_default();
+                    let mut bytes = spare_bytes
+                        .pop()
+                        .unwrap_or_else(|| Box::new(RowFormatter::new(0, columns)));
                     for row in &full {
                         bytes.push(row);
                     }
@@ -200,6 +212,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 /// after the bytes written, so no stale rows of an earlier output follow them.
 fn write_batches(
     file: &File,
+    columns: Columns,
     full: mpsc::Receiver<Batch>,
     empty: mpsc::Sender<Batch>,
 ) -> std::io::Result<()> {
@@ -209,6 +222,7 @@ fn write_batches(
             inner: file,
             written: &written,
         },
+        columns,
         full,
         empty,
     );
@@ -224,10 +238,11 @@ fn write_batches(
 
 fn write_all_batches<W: Write>(
     out: W,
+    columns: Columns,
     full: mpsc::Receiver<Batch>,
     empty: mpsc::Sender<Batch>,
 ) -> std::io::Result<()> {
-    let mut writer = RecordWriter::new(out)?;
+    let mut writer = RecordWriter::new(out, columns)?;
     for batch in full {
         let emptied = match batch {
             Batch::Rows(mut rows) => {

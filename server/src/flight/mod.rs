@@ -13,4 +13,4 @@ pub mod writer;
 #[allow(unused_imports)]
 pub use reader::{parse_flight, read_flight, FlightError, FlightSample};
 #[allow(unused_imports)]
-pub use writer::{RecordWriter, RECORD_COLUMNS};
+pub use writer::{Columns, RecordWriter, RECORD_COLUMNS};

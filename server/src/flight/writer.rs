@@ -3,10 +3,10 @@
 //! Columns (SI units; [`RECORD_COLUMNS`]): `t`; the input at the centroid `fxc,fyc,fzc,p,q,r`;
 //! the commanded pose `x,y,z,psi,theta,phi`; `l1..l6`; the felt cue
 //! `fx_felt,fy_felt,fz_felt,p_felt,q_felt,r_felt`; Appendix A's predicted limits
-//! `xl_neg,xl_pos,yl_neg,yl_pos,zl_neg,zl_pos`; the limits braking used
-//! `xb_neg … zb_pos`; braking flags `brake_x,brake_y,brake_z` and `limited` (0/1); then the
-//! commanded rates `xdot,ydot,zdot,psidot,thetadot,phidot` and accelerations
-//! `xddot,yddot,zddot`.
+//! `xl_neg,xl_pos,yl_neg,yl_pos,zl_neg,zl_pos`; braking flags `brake_x,brake_y,brake_z` and
+//! `limited` (0/1): 35 columns ([`Columns::Standard`]). [`Columns::Diagnostics`] adds 15:
+//! the limits braking used `xb_neg … zb_pos` (before the flags), and after them the commanded
+//! rates `xdot,ydot,zdot,psidot,thetadot,phidot` and accelerations `xddot,yddot,zddot`.
 //!
 //! Numbers are written in fixed point with 9 decimals (1 nm, 1 nrad, 1 nm/s²), trailing
 //! zeros trimmed (`0.3888132`, `-9.788368`, `0`), rounded exactly as `format!("{v:.9}")`;
@@ -26,7 +26,7 @@ use motiond_core::pipeline::PipelineOutput;
 
 use number::{write_fixed9, MAX_LEN};
 
-/// The header, in column order.
+/// Every column, in the order of [`Columns::Diagnostics`].
 pub const RECORD_COLUMNS: [&str; 50] = [
     "t", "fxc", "fyc", "fzc", "p", "q", "r", "x", "y", "z", "psi", "theta", "phi", "l1", "l2",
     "l3", "l4", "l5", "l6", "fx_felt", "fy_felt", "fz_felt", "p_felt", "q_felt", "r_felt",
@@ -37,6 +37,8 @@ pub const RECORD_COLUMNS: [&str; 50] = [
 
 /// Numbers before the flags: `t` … `zb_pos`.
 const HEAD: usize = 37;
+/// Numbers before the flags in [`Columns::Standard`]: `t` … `zl_pos`.
+const HEAD_STANDARD: usize = 31;
 /// Flags: `brake_x, brake_y, brake_z, limited`.
 const FLAGS: usize = 4;
 /// Numbers after the flags: `xdot` … `zddot`.
@@ -47,6 +49,38 @@ pub const BUF_CAP: usize = 1 << 18;
 
 /// Longest row: every number at its longest, a comma each, the flags, the newline.
 const ROW_MAX: usize = (HEAD + TAIL) * (MAX_LEN + 1) + FLAGS * 2 + 1;
+
+/// Which columns a record has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Columns {
+    /// The input, pose, lengths, felt cue, predicted limits and flags (35 columns).
+    #[default]
+    Standard,
+    /// Also the braking limits and the commanded rates and accelerations (50 columns).
+    Diagnostics,
+}
+
+impl Columns {
+    /// The header's column names, in order.
+    pub fn names(self) -> Vec<&'static str> {
+        match self {
+            Columns::Diagnostics => RECORD_COLUMNS.to_vec(),
+            Columns::Standard => RECORD_COLUMNS[..HEAD_STANDARD]
+                .iter()
+                .chain(&RECORD_COLUMNS[HEAD..HEAD + FLAGS])
+                .copied()
+                .collect(),
+        }
+    }
+
+    /// Numbers before the flags.
+    fn head(self) -> usize {
+        match self {
+            Columns::Standard => HEAD_STANDARD,
+            Columns::Diagnostics => HEAD,
+        }
+    }
+}
 
 /// One row's values in column order, before formatting.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -135,21 +169,23 @@ pub struct RowFormatter {
     buf: Vec<u8>,
     len: usize,
     fields: [Field; HEAD + TAIL],
+    columns: Columns,
 }
 
 impl Default for RowFormatter {
     fn default() -> RowFormatter {
-        RowFormatter::with_capacity(0)
+        RowFormatter::new(0, Columns::default())
     }
 }
 
 impl RowFormatter {
-    /// An empty formatter with room for `bytes` without growing.
-    pub fn with_capacity(bytes: usize) -> RowFormatter {
+    /// An empty formatter of `columns` with room for `bytes` without growing.
+    pub fn new(bytes: usize, columns: Columns) -> RowFormatter {
         RowFormatter {
             buf: vec![0u8; bytes],
             len: 0,
             fields: [Field::default(); HEAD + TAIL],
+            columns,
         }
     }
 
@@ -162,8 +198,9 @@ impl RowFormatter {
         let start = self.len;
         let buf = &mut self.buf[..start + ROW_MAX];
         let (head_fields, tail_fields) = self.fields.split_at_mut(HEAD);
+        let head = self.columns.head();
         let mut at = put_number(buf, start, row.head[0], &mut head_fields[0]);
-        for (&v, field) in row.head[1..].iter().zip(&mut head_fields[1..]) {
+        for (&v, field) in row.head[1..head].iter().zip(&mut head_fields[1..]) {
             buf[at] = b',';
             at = put_number(buf, at + 1, v, field);
         }
@@ -172,9 +209,11 @@ impl RowFormatter {
             buf[at + 1] = if b { b'1' } else { b'0' };
             at += 2;
         }
-        for (&v, field) in row.tail.iter().zip(tail_fields) {
-            buf[at] = b',';
-            at = put_number(buf, at + 1, v, field);
+        if self.columns == Columns::Diagnostics {
+            for (&v, field) in row.tail.iter().zip(tail_fields) {
+                buf[at] = b',';
+                at = put_number(buf, at + 1, v, field);
+            }
         }
         buf[at] = b'\n';
         self.len = at + 1;
@@ -201,10 +240,11 @@ pub struct RecordWriter<W: Write> {
 }
 
 impl<W: Write> RecordWriter<W> {
-    /// Write the header and return the writer. `out` needs no buffering of its own.
-    pub fn new(out: W) -> io::Result<RecordWriter<W>> {
-        let mut rows = RowFormatter::with_capacity(BUF_CAP);
-        let header = RECORD_COLUMNS.join(",");
+    /// Write the header of `columns` and return the writer. `out` needs no buffering of its
+    /// own.
+    pub fn new(out: W, columns: Columns) -> io::Result<RecordWriter<W>> {
+        let mut rows = RowFormatter::new(BUF_CAP, columns);
+        let header = columns.names().join(",");
         rows.buf[..header.len()].copy_from_slice(header.as_bytes());
         rows.buf[header.len()] = b'\n';
         rows.len = header.len() + 1;
@@ -245,8 +285,37 @@ mod tests {
     use super::*;
 
     #[test]
+    fn standard_rows_leave_out_the_diagnostic_columns() {
+        let mut o = PipelineOutput {
+            lengths_m: [3.25; 6],
+            accel_mps2: [1.5, 0.0, 0.0],
+            ..PipelineOutput::default()
+        };
+        o.predicted_limits.pos[2] = 0.762;
+        o.braking_limits.pos[2] = 0.3048;
+        o.flags.braking = [false, true, false];
+        let mut w = RecordWriter::new(Vec::new(), Columns::Standard).unwrap();
+        w.write_record(&RecordRow::new(1.25, &o)).unwrap();
+        let text = String::from_utf8(w.finish().unwrap()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let header: Vec<&str> = lines[0].split(',').collect();
+        let row: Vec<&str> = lines[1].split(',').collect();
+        assert_eq!(header.len(), 35);
+        assert_eq!(header, Columns::Standard.names());
+        assert_eq!(row.len(), 35);
+        assert_eq!(
+            &header[30..],
+            &["zl_pos", "brake_x", "brake_y", "brake_z", "limited"]
+        );
+        assert_eq!(&row[30..], &["0.762", "0", "1", "0", "0"]);
+        assert_eq!(row[13], "3.25");
+        assert!(!header.contains(&"xb_neg") && !header.contains(&"xddot"));
+        assert_eq!(Columns::Diagnostics.names().len(), 50);
+    }
+
+    #[test]
     fn a_row_has_one_field_per_column() {
-        let mut w = RecordWriter::new(Vec::new()).unwrap();
+        let mut w = RecordWriter::new(Vec::new(), Columns::Diagnostics).unwrap();
         w.write_record(&RecordRow::new(0.002, &PipelineOutput::default()))
             .unwrap();
         let text = String::from_utf8(w.finish().unwrap()).unwrap();
@@ -265,7 +334,7 @@ mod tests {
             ..PipelineOutput::default()
         };
         o.flags.braking = [true, false, true];
-        let mut w = RecordWriter::new(Vec::new()).unwrap();
+        let mut w = RecordWriter::new(Vec::new(), Columns::Diagnostics).unwrap();
         w.write_record(&RecordRow::new(75.0083, &o)).unwrap();
         let text = String::from_utf8(w.finish().unwrap()).unwrap();
         let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
@@ -288,7 +357,7 @@ mod tests {
 
     #[test]
     fn repeated_and_changing_values_keep_their_text() {
-        let mut f = RowFormatter::default();
+        let mut f = RowFormatter::new(0, Columns::Diagnostics);
         let values = [1.5, 1.5, -0.0, 0.0, -2e-9, -2e-9, f64::NAN, 7.0, 7.0, 0.0];
         for &v in &values {
             let mut o = PipelineOutput::default();
@@ -321,7 +390,7 @@ mod tests {
 
     #[test]
     fn many_rows_cross_the_buffer_boundary_intact() {
-        let mut w = RecordWriter::new(Vec::new()).unwrap();
+        let mut w = RecordWriter::new(Vec::new(), Columns::Diagnostics).unwrap();
         let rows = 4 * BUF_CAP / 100;
         for k in 0..rows {
             let mut o = PipelineOutput::default();
@@ -332,8 +401,8 @@ mod tests {
         let text = String::from_utf8(w.finish().unwrap()).unwrap();
         assert!(text.len() > 2 * BUF_CAP);
         // The same rows formatted apart, written in between, give the same bytes.
-        let mut w2 = RecordWriter::new(Vec::new()).unwrap();
-        let mut apart = RowFormatter::default();
+        let mut w2 = RecordWriter::new(Vec::new(), Columns::Diagnostics).unwrap();
+        let mut apart = RowFormatter::new(0, Columns::Diagnostics);
         for k in 0..rows {
             let mut o = PipelineOutput::default();
             o.pose_rates[0] = -(k as f64) * 1e-3;
