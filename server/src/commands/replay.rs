@@ -99,12 +99,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .summary
         .then(|| FidelityRecorder::new(args.rate, (l_min, l_max), StandardLimits::table_i()));
 
-    // Full batches go to the writer thread; emptied ones come back for reuse.
     let columns = if args.diagnostics {
         Columns::Diagnostics
     } else {
         Columns::Standard
     };
+    // Full batches go to the writer thread; emptied ones come back for reuse.
     let (full_tx, full_rx) = mpsc::sync_channel::<Batch>(IN_FLIGHT);
     let (empty_tx, empty_rx) = mpsc::channel::<Batch>();
     let written = std::thread::scope(|scope| {

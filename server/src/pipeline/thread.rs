@@ -275,8 +275,9 @@ fn run(
         wait_until(deadline, settings.timing);
         let woke = now_ns();
         if shared.reset_stats.load(Ordering::Acquire) {
-            // Zeroing the three histograms takes some µs, before this wake-up's lateness is
-            // recorded; the empty summary is published with this tick's snapshot.
+            // Zeroing the three histograms (≈ 640 kB of counters, tens of µs) delays this one
+            // tick's command by as much; it is done only on request (`reset-stats`), before
+            // this wake-up's lateness is recorded. The empty summary goes out with this tick.
             stats.reset();
             summary = stats.summary();
             shared.reset_stats.store(false, Ordering::Release);
