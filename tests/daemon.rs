@@ -886,6 +886,10 @@ fn control_socket_bounds_connections_line_length_and_idle_time() {
         "no refusal with {} connections held",
         held.len()
     );
+    assert!(
+        refused.contains(r#""code":"too_many_connections""#),
+        "{refused}"
+    );
     drop(held);
     // Slots are free again once the daemon has seen the connections close.
     std::thread::sleep(Duration::from_millis(300));

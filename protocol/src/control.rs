@@ -158,6 +158,8 @@ pub enum ErrorCode {
     LineTooLong,
     /// `v` is not a version this server speaks.
     UnsupportedVersion,
+    /// The server has `control.max_connections` clients already; the connection is closed.
+    TooManyConnections,
     /// The server failed (should not happen; logged).
     Internal,
 }

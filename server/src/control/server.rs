@@ -132,7 +132,7 @@ pub async fn serve(listener: TcpListener, ctx: Arc<ControlContext>) {
                 let mut stream = stream;
                 let line = to_line(&Response::error(
                     None,
-                    ErrorCode::Internal,
+                    ErrorCode::TooManyConnections,
                     "too many control connections",
                 ));
                 let _ =
