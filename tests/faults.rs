@@ -855,6 +855,9 @@ fn bench_reports_every_figure_as_json() {
             "1",
             "--windows",
             "1",
+            // Pinning: the pipeline thread on CPU 0, the bench's senders off it.
+            "--cpu",
+            "0",
             "--rates",
             "500",
             "--modes",
@@ -881,6 +884,7 @@ fn bench_reports_every_figure_as_json() {
     for (c, flood) in cases.iter().zip([false, true]) {
         assert_eq!(c["spec"]["rate_hz"], 500);
         assert_eq!(c["spec"]["flood"], flood, "{c:#}");
+        assert_eq!(c["spec"]["cpu"], 0, "{c:#}");
         for k in ["p50", "p99", "max"] {
             assert!(c["lateness_us"][k].as_f64().unwrap() >= 0.0, "{c:#}");
             assert!(c["compute_us"][k].as_f64().unwrap() > 0.0, "{c:#}");

@@ -46,6 +46,26 @@ pub struct CaseSpec {
     pub host_hz: f64,
     /// Measurement windows of this case.
     pub windows: u32,
+    /// The CPU the daemon's pipeline thread is pinned to (`pipeline.cpu`); the bench's host
+    /// sender and flooder are then kept off it. None: no pinning.
+    pub cpu: Option<usize>,
+}
+
+/// Keep the calling thread off `cpu` (on every other CPU); a failure leaves it as it was.
+fn avoid_cpu(cpu: usize) {
+    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if n < 2 {
+        return;
+    }
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET bounds-checks the index
+    // against the set's size; 0 names the calling thread.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for c in (0..n).filter(|&c| c != cpu) {
+            libc::CPU_SET(c, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+    }
 }
 
 /// Percentiles in µs.
@@ -270,13 +290,21 @@ impl Drop for Sender {
 }
 
 /// The host simulation: the sample flight, looping, at `hz`.
-fn host_sender(to: SocketAddr, hz: f64, flight: Flight) -> anyhow::Result<Sender> {
+fn host_sender(
+    to: SocketAddr,
+    hz: f64,
+    flight: Flight,
+    avoid: Option<usize>,
+) -> anyhow::Result<Sender> {
     let sock = UdpSocket::bind("127.0.0.1:0")?;
     sock.connect(to)?;
     let stop = Arc::new(AtomicBool::new(false));
     let sent = Arc::new(AtomicU64::new(0));
     let (s, n) = (Arc::clone(&stop), Arc::clone(&sent));
     let join = std::thread::spawn(move || {
+        if let Some(cpu) = avoid {
+            avoid_cpu(cpu);
+        }
         let t0 = Instant::now();
         let mut k = 0u64;
         while !s.load(Ordering::Relaxed) {
@@ -302,7 +330,7 @@ fn host_sender(to: SocketAddr, hz: f64, flight: Flight) -> anyhow::Result<Sender
 }
 
 /// Malformed native datagrams at [`FLOOD_PPS`] (paced in 1 ms batches).
-fn flooder(to: SocketAddr) -> anyhow::Result<Sender> {
+fn flooder(to: SocketAddr, avoid: Option<usize>) -> anyhow::Result<Sender> {
     let sock = UdpSocket::bind("127.0.0.1:0")?;
     sock.connect(to)?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -312,6 +340,10 @@ fn flooder(to: SocketAddr) -> anyhow::Result<Sender> {
     bad[..4].copy_from_slice(b"NOPE");
     let kinds: [Vec<u8>; 3] = [bad.to_vec(), vec![0xA5; 7], vec![0u8; 400]];
     let join = std::thread::spawn(move || {
+        // Loopback datagrams are delivered in the sender's softirq: on this thread's CPU.
+        if let Some(cpu) = avoid {
+            avoid_cpu(cpu);
+        }
         let t0 = Instant::now();
         let mut k = 0u64;
         while !s.load(Ordering::Relaxed) {
@@ -349,6 +381,7 @@ pub fn run(
 rate_hz = {rate}
 timing = "{timing}"
 realtime_priority = {prio}
+cpu = {cpu}
 
 [[host]]
 bind = "127.0.0.1:{host}"
@@ -376,6 +409,7 @@ filter = "info"
         rate = spec.rate_hz,
         timing = spec.timing,
         prio = spec.priority.unwrap_or(0),
+        cpu = spec.cpu.map_or(-1, |c| c as i64),
     );
     let name = format!(
         "{}-{}-{}{}",
@@ -422,7 +456,7 @@ filter = "info"
     .context("the daemon did not come up")?;
     let flight = Flight::sample().context("sample flight")?;
     let to: SocketAddr = ([127, 0, 0, 1], host).into();
-    let sender = host_sender(to, spec.host_hz, flight)?;
+    let sender = host_sender(to, spec.host_hz, flight, spec.cpu)?;
     call(control, "engage")?;
     // A case that faults is reported (state and fault), not aborted.
     let _ = wait_status(control, Duration::from_secs(15), |s| {
@@ -435,7 +469,7 @@ filter = "info"
     for _ in 0..windows {
         quiet.push(measure_window(control, length)?);
         if flood {
-            let flooder = flooder(to)?;
+            let flooder = flooder(to, spec.cpu)?;
             let w = measure_window(control, length);
             let (sent, time) = flooder.finish();
             flooded.push(w?);

@@ -55,6 +55,10 @@ pub struct Args {
     /// Measurement windows per case (and as many flood windows, interleaved).
     #[arg(long, default_value_t = 5)]
     pub windows: u32,
+    /// Pin the daemon's pipeline thread to this CPU (`pipeline.cpu`) and keep the bench's
+    /// host sender and flooder off it.
+    #[arg(long)]
+    pub cpu: Option<usize>,
     /// Run the allocation check over this many steady-state ticks (at 1 kHz) instead of
     /// the timing cases; exits 1 if the pipeline thread allocated.
     #[arg(long, value_name = "N")]
@@ -116,6 +120,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     seconds: args.seconds,
                     host_hz: args.host_hz,
                     windows: args.windows,
+                    cpu: args.cpu,
                 };
                 if !args.json {
                     eprintln!(
