@@ -885,6 +885,7 @@ fn bench_reports_every_figure_as_json() {
         assert_eq!(c["spec"]["rate_hz"], 500);
         assert_eq!(c["spec"]["flood"], flood, "{c:#}");
         assert_eq!(c["spec"]["cpu"], 0, "{c:#}");
+        assert_eq!(c["pinned"], true, "{c:#}");
         for k in ["p50", "p99", "max"] {
             assert!(c["lateness_us"][k].as_f64().unwrap() >= 0.0, "{c:#}");
             assert!(c["compute_us"][k].as_f64().unwrap() > 0.0, "{c:#}");

@@ -94,6 +94,8 @@ pub struct CaseResult {
     pub spec: CaseSpec,
     /// The daemon's pipeline thread got SCHED_FIFO (from its log).
     pub realtime: bool,
+    /// The daemon's pipeline thread was pinned to `spec.cpu` (from its log).
+    pub pinned: bool,
     pub lateness_us: Pct,
     pub compute_us: Option<Pct>,
     pub latency_us: Option<Pct>,
@@ -482,6 +484,7 @@ filter = "info"
     drop(kids);
     let log = std::fs::read_to_string(&log_path).unwrap_or_default();
     let realtime = log.contains("realtime=true");
+    let pinned = log.contains("pinned=true");
     let result = |windows: &[Window], flood: bool| -> anyhow::Result<CaseResult> {
         let lateness: Vec<Pct> = windows.iter().map(|w| w.lateness).collect();
         let compute: Vec<Pct> = windows.iter().filter_map(|w| w.compute).collect();
@@ -494,6 +497,7 @@ filter = "info"
         Ok(CaseResult {
             spec: CaseSpec { flood, ..spec },
             realtime,
+            pinned,
             lateness_us: combine(&lateness).context("no window measured")?,
             compute_us: combine(&compute),
             latency_us: combine(&latency),
