@@ -19,9 +19,8 @@
 //! Table V), e.g. `limit_factor = [2.0, 2.0, 3.0]` or `[low_pass_x] xi = 0.7`; an optional
 //! `[centroid]` table sets `pilot_from_cg_m` and `centroid_from_pilot_m` (default zeros).
 
-use std::cell::Cell;
 use std::fs::{File, OpenOptions};
-use std::io::Write;
+use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::mpsc::{self, TrySendError};
@@ -216,20 +215,12 @@ fn write_batches(
     full: mpsc::Receiver<Batch>,
     empty: mpsc::Sender<Batch>,
 ) -> std::io::Result<()> {
-    let written = Cell::new(0u64);
-    let result = write_all_batches(
-        CountingWriter {
-            inner: file,
-            written: &written,
-        },
-        columns,
-        full,
-        empty,
-    );
-    // Only a regular file has a length to cut (not /dev/null, a pipe or a terminal).
-    let regular = file.metadata().map(|m| m.file_type().is_file());
-    let cut = match regular {
-        Ok(true) => file.set_len(written.get()),
+    let result = write_all_batches(file, columns, full, empty);
+    // Only a regular file has a length to cut (not /dev/null, a pipe or a terminal). Its
+    // write position, from 0 (opened without truncation or append), is the bytes written.
+    let mut position = file;
+    let cut = match file.metadata().map(|m| m.file_type().is_file()) {
+        Ok(true) => position.stream_position().and_then(|end| file.set_len(end)),
         Ok(false) => Ok(()),
         Err(e) => Err(e),
     };
@@ -263,24 +254,6 @@ fn write_all_batches<W: Write>(
     }
     writer.finish()?;
     Ok(())
-}
-
-/// A writer that counts the bytes it passes on.
-struct CountingWriter<'a, W: Write> {
-    inner: W,
-    written: &'a Cell<u64>,
-}
-
-impl<W: Write> Write for CountingWriter<'_, W> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.inner.write(buf)?;
-        self.written.set(self.written.get() + n as u64);
-        Ok(n)
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.inner.flush()
-    }
 }
 
 /// Read the flight and, unless `trim` is false, run the seed's trim option on its first
