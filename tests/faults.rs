@@ -841,6 +841,87 @@ fn reset_stats_forgets_the_loop_statistics_and_keeps_the_packet_counters() {
 }
 
 // ---------------------------------------------------------------------------------------
+// pipeline.cpu reserves the CPU
+// ---------------------------------------------------------------------------------------
+
+/// (thread name, `Cpus_allowed_list`) of every thread of `pid`.
+fn thread_cpus(pid: u32) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for task in std::fs::read_dir(format!("/proc/{pid}/task")).unwrap() {
+        let dir = task.unwrap().path();
+        let comm = std::fs::read_to_string(dir.join("comm")).unwrap_or_default();
+        let status = std::fs::read_to_string(dir.join("status")).unwrap_or_default();
+        let cpus = status
+            .lines()
+            .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+            .unwrap_or("")
+            .trim()
+            .to_owned();
+        out.push((comm.trim().to_owned(), cpus));
+    }
+    out
+}
+
+#[test]
+fn pipeline_cpu_pins_the_pipeline_and_keeps_every_other_thread_off_it() {
+    let _g = light();
+    let allowed = parse_cpu_list(&thread_cpus(std::process::id())[0].1);
+    if !(allowed.contains(&0) && allowed.contains(&1)) {
+        eprintln!("skipped: needs CPUs 0 and 1 (allowed: {allowed:?})");
+        return;
+    }
+    let d = Daemon::start(
+        "cpu",
+        &Settings {
+            cpu: 1,
+            ..Settings::default()
+        },
+    );
+    d.engage();
+    let threads = thread_cpus(d.pid());
+    let pipeline: Vec<_> = threads
+        .iter()
+        // /proc's comm is cut to 15 bytes: "motiond-pipelin".
+        .filter(|(n, _)| n.starts_with("motiond-pipelin"))
+        .collect();
+    assert_eq!(pipeline.len(), 1, "{threads:?}");
+    assert_eq!(pipeline[0].1, "1", "{threads:?}");
+    // The main thread and the tokio workers (at least two), on every CPU but 1.
+    let others: Vec<_> = threads
+        .iter()
+        .filter(|(n, _)| !n.starts_with("motiond-pipelin"))
+        .collect();
+    assert!(others.len() >= 3, "{threads:?}");
+    for (name, cpus) in &others {
+        let list = parse_cpu_list(cpus);
+        assert!(
+            !list.is_empty() && !list.contains(&1),
+            "{name} on {cpus}: {threads:?}"
+        );
+        assert!(list.contains(&0), "{name} on {cpus}");
+    }
+    assert!(
+        d.log().contains("CPU reserved for the pipeline thread"),
+        "{}",
+        d.log()
+    );
+    d.call("park").expect("park");
+    d.wait_parked_commands(Duration::from_secs(10));
+    d.finish();
+}
+
+/// `0-3,5` → [0, 1, 2, 3, 5].
+fn parse_cpu_list(s: &str) -> Vec<usize> {
+    s.split(',')
+        .filter(|p| !p.is_empty())
+        .flat_map(|p| match p.split_once('-') {
+            Some((a, b)) => (a.parse().unwrap()..=b.parse().unwrap()).collect::<Vec<usize>>(),
+            None => vec![p.parse().unwrap()],
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------
 // The benchmark command itself (smoke test: one short case, JSON)
 // ---------------------------------------------------------------------------------------
 
@@ -901,6 +982,17 @@ fn bench_reports_every_figure_as_json() {
         assert!(u(&c["host_accepted"]) >= 100, "{c:#}");
     }
     assert!(u(&cases[1]["flood_sent"]) > 10_000, "{:#}", cases[1]);
+    // Every malformed datagram sent is rejected by the daemon or dropped by the kernel
+    // (machine-wide receive-buffer drops), and none rejected is unaccounted for.
+    let (sent, rejected) = (u(&cases[1]["flood_sent"]), u(&cases[1]["host_rejected"]));
+    let drops = u(&cases[1]["udp_rcvbuf_drops"]);
+    assert!(
+        rejected <= sent && rejected + drops >= sent,
+        "{:#}",
+        cases[1]
+    );
+    assert_eq!(u(&cases[0]["host_rejected"]), 0, "{:#}", cases[0]);
+    assert_eq!(cases[1]["window_steal_pct"].as_array().unwrap().len(), 1);
     assert_eq!(u(&cases[0]["flood_sent"]), 0);
     assert_eq!(r["flood_effect"].as_array().unwrap().len(), 1, "{r:#}");
     let t = &r["latency_target"].as_array().unwrap()[0];

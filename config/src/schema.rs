@@ -158,7 +158,8 @@ pub struct PipelineSection {
     pub spin_us: u64,
     /// SCHED_FIFO priority 1..=99; 0 = normal scheduling.
     pub realtime_priority: u32,
-    /// Pin the pipeline thread to this CPU; -1 = no pinning.
+    /// Reserve this CPU for the pipeline thread: it is pinned there and the daemon's other
+    /// threads are kept off it; -1 = no pinning.
     pub cpu: i32,
     /// Hold `/dev/cpu_dma_latency` at 0 while engaged.
     pub cpu_dma_latency: bool,

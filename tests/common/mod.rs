@@ -347,6 +347,8 @@ pub struct Settings {
     pub rate_hz: u32,
     pub timing: &'static str,
     pub realtime_priority: u32,
+    /// `pipeline.cpu` (-1 = no pinning).
+    pub cpu: i32,
     pub fade_s: f64,
     pub host_timeout_ms: u32,
     pub feedback_timeout_ms: u32,
@@ -365,6 +367,7 @@ impl Default for Settings {
             rate_hz: 500,
             timing: "sleep",
             realtime_priority: 0,
+            cpu: -1,
             fade_s: 1.0,
             host_timeout_ms: 250,
             // Generous: this 2-core VM runs several builds at once (load average ≈ 9 seen);
@@ -413,6 +416,7 @@ pub fn config_text(s: &Settings, p: &Ports) -> String {
 rate_hz = {rate}
 timing = "{timing}"
 realtime_priority = {prio}
+cpu = {cpu}
 
 [[host]]
 bind = "127.0.0.1:{host}"
@@ -444,6 +448,7 @@ park_timeout_s = 10.0
         rate = s.rate_hz,
         timing = s.timing,
         prio = s.realtime_priority,
+        cpu = s.cpu,
         host = p.host,
         hto = s.host_timeout_ms,
         fade = s.fade_s,

@@ -31,6 +31,8 @@ pub const FLOOD_PPS: f64 = 100_000.0;
 /// How long after a window the status is read: the daemon refreshes its summary at 10 Hz.
 /// The window's condition (flood or quiet) is kept meanwhile.
 const SUMMARY_REFRESH: Duration = Duration::from_millis(150);
+/// After a flood window: time for the daemon to read (and reject) what is still queued.
+const FLOOD_DRAIN: Duration = Duration::from_millis(100);
 
 /// What one case runs.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -51,20 +53,30 @@ pub struct CaseSpec {
     pub cpu: Option<usize>,
 }
 
-/// Keep the calling thread off `cpu` (on every other CPU); a failure leaves it as it was.
+/// Keep the calling thread off `cpu`; a failure leaves it as it was.
 fn avoid_cpu(cpu: usize) {
-    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if n < 2 {
-        return;
-    }
-    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET bounds-checks the index
-    // against the set's size; 0 names the calling thread.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        for c in (0..n).filter(|&c| c != cpu) {
-            libc::CPU_SET(c, &mut set);
+    let _ = crate::pipeline::affinity::keep_off(cpu);
+}
+
+/// Start a child process off the pipeline's CPU (the simulated base).
+trait KeepOff {
+    fn keep_off(&mut self, cpu: Option<usize>) -> &mut Self;
+}
+
+impl KeepOff for Command {
+    fn keep_off(&mut self, cpu: Option<usize>) -> &mut Self {
+        use std::os::unix::process::CommandExt;
+        if let Some(cpu) = cpu {
+            // SAFETY: the closure runs in the forked child before exec; `keep_off` makes only
+            // the sched_getaffinity/sched_setaffinity syscalls and allocates nothing.
+            unsafe {
+                self.pre_exec(move || {
+                    avoid_cpu(cpu);
+                    Ok(())
+                });
+            }
         }
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+        self
     }
 }
 
@@ -120,6 +132,12 @@ pub struct CaseResult {
     pub window_lateness_p99_us: Vec<f64>,
     /// p99 host → driver latency of each window, µs.
     pub window_latency_p99_us: Vec<f64>,
+    /// Steal of each window, % (to tell a slow window of the VM from one of motiond).
+    pub window_steal_pct: Vec<f64>,
+    /// UDP datagrams the kernel dropped for a full receive buffer during the windows
+    /// (`RcvbufErrors` in /proc/net/snmp, whole machine): with the flood, `flood_sent` =
+    /// `host_rejected` + these, give or take other sockets' drops.
+    pub udp_rcvbuf_drops: Option<u64>,
 }
 
 /// The figures of one window, from the status read just after it.
@@ -132,12 +150,26 @@ struct Window {
     overruns: u64,
     skipped: u64,
     caught_up: u64,
+    /// Host datagrams accepted and rejected from just before the window to its end.
+    host_accepted: u64,
+    host_rejected: u64,
     /// (steal, total) CPU time over the window, in /proc/stat ticks.
     cpu: Option<(u64, u64)>,
+    /// UDP receive-buffer drops over the window (machine-wide).
+    rcvbuf_drops: Option<u64>,
+}
+
+/// `RcvbufErrors` of the `Udp:` lines of /proc/net/snmp (machine-wide, since boot).
+fn udp_rcvbuf_errors() -> Option<u64> {
+    let snmp = std::fs::read_to_string("/proc/net/snmp").ok()?;
+    let mut udp = snmp.lines().filter(|l| l.starts_with("Udp: "));
+    let (names, values) = (udp.next()?, udp.next()?);
+    let i = names.split_whitespace().position(|n| n == "RcvbufErrors")?;
+    values.split_whitespace().nth(i)?.parse().ok()
 }
 
 /// (steal, total) CPU time since boot, in /proc/stat ticks (the `cpu` line).
-fn cpu_times() -> Option<(u64, u64)> {
+pub fn cpu_times() -> Option<(u64, u64)> {
     let stat = std::fs::read_to_string("/proc/stat").ok()?;
     let line = stat.lines().next()?.strip_prefix("cpu ")?;
     let fields: Vec<u64> = line
@@ -174,15 +206,39 @@ fn combine(ps: &[Pct]) -> Option<Pct> {
     })
 }
 
-/// Clear the statistics, wait `length` (plus the summary refresh), read them.
-fn measure_window(control: u16, length: Duration) -> anyhow::Result<Window> {
+/// Host datagrams (accepted, rejected) so far, from a status.
+fn host_counts(s: &Value) -> (u64, u64) {
+    let n = |k: &str| s["host"][k].as_u64().unwrap_or(0);
+    (n("accepted"), n("rejected"))
+}
+
+/// Clear the statistics, wait `length` (plus the summary refresh), read them. With `flood`
+/// (its target and the CPU to keep off), the malformed flood runs through the window; it
+/// stops before the last status, which comes after a drain pause, so the window's rejected
+/// count is comparable with the datagrams sent (returned with the flood's duration).
+fn measure_window(
+    control: u16,
+    length: Duration,
+    flood: Option<(SocketAddr, Option<usize>)>,
+) -> anyhow::Result<(Window, u64, Duration)> {
+    let (accepted0, rejected0) = host_counts(&call(control, "status")?);
+    let drops0 = udp_rcvbuf_errors();
+    let flooder = flood.map(|(to, cpu)| flooder(to, cpu)).transpose()?;
     call(control, "reset-stats")?;
     let before = cpu_times();
     std::thread::sleep(length + SUMMARY_REFRESH);
+    let (sent, time) = flooder.map_or((0, Duration::ZERO), Sender::finish);
+    if flood.is_some() {
+        std::thread::sleep(FLOOD_DRAIN);
+    }
     let s = call(control, "status")?;
     let after = cpu_times();
+    let drops1 = udp_rcvbuf_errors();
+    let (accepted1, rejected1) = host_counts(&s);
     let l = &s["loop"];
-    Ok(Window {
+    let window = Window {
+        host_accepted: accepted1.saturating_sub(accepted0),
+        host_rejected: rejected1.saturating_sub(rejected0),
         lateness: Pct::from(&l["lateness_us"]).context("status lacks loop.lateness_us")?,
         compute: Pct::from(&l["compute_us"]),
         latency: Pct::from(&s["latency_us"]),
@@ -193,7 +249,9 @@ fn measure_window(control: u16, length: Duration) -> anyhow::Result<Window> {
         cpu: before
             .zip(after)
             .map(|((s0, t0), (s1, t1))| (s1.saturating_sub(s0), t1.saturating_sub(t0))),
-    })
+        rcvbuf_drops: drops0.zip(drops1).map(|(a, b)| b.saturating_sub(a)),
+    };
+    Ok((window, sent, time))
 }
 
 fn free_udp() -> anyhow::Result<u16> {
@@ -449,6 +507,7 @@ filter = "info"
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::null())
+            .keep_off(spec.cpu)
             .spawn()
             .context("spawning motiond sim-base")?,
     );
@@ -469,12 +528,10 @@ filter = "info"
     let (mut quiet, mut flooded) = (Vec::new(), Vec::new());
     let (mut flood_sent, mut flood_time) = (0u64, Duration::ZERO);
     for _ in 0..windows {
-        quiet.push(measure_window(control, length)?);
+        quiet.push(measure_window(control, length, None)?.0);
         if flood {
-            let flooder = flooder(to, spec.cpu)?;
-            let w = measure_window(control, length);
-            let (sent, time) = flooder.finish();
-            flooded.push(w?);
+            let (w, sent, time) = measure_window(control, length, Some((to, spec.cpu)))?;
+            flooded.push(w);
             flood_sent += sent;
             flood_time += time;
         }
@@ -505,8 +562,8 @@ filter = "info"
             overruns: sum(|w| w.overruns),
             skipped_ticks: sum(|w| w.skipped),
             caught_up_ticks: sum(|w| w.caught_up),
-            host_accepted: s["host"]["accepted"].as_u64().unwrap_or(0),
-            host_rejected: s["host"]["rejected"].as_u64().unwrap_or(0),
+            host_accepted: sum(|w| w.host_accepted),
+            host_rejected: sum(|w| w.host_rejected),
             flood_sent: if flood { flood_sent } else { 0 },
             flood_pps: if flood && !flood_time.is_zero() {
                 flood_sent as f64 / flood_time.as_secs_f64()
@@ -518,6 +575,18 @@ filter = "info"
             steal_pct: (total > 0).then(|| 100.0 * steal as f64 / total as f64),
             window_lateness_p99_us: lateness.iter().map(|p| p.p99).collect(),
             window_latency_p99_us: latency.iter().map(|p| p.p99).collect(),
+            window_steal_pct: windows
+                .iter()
+                .filter_map(|w| w.cpu)
+                .map(|(s, t)| {
+                    if t > 0 {
+                        100.0 * s as f64 / t as f64
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+            udp_rcvbuf_drops: windows.iter().map(|w| w.rcvbuf_drops).sum::<Option<u64>>(),
         })
     };
     let mut out = vec![result(&quiet, false)?];
@@ -553,6 +622,13 @@ mod tests {
         let c = combine(&[pct(1.0, 10.0, 50.0), pct(3.0, 30.0, 40.0)]).unwrap();
         assert_eq!((c.p50, c.p99, c.max), (2.0, 20.0, 50.0));
         assert!(combine(&[]).is_none());
+    }
+
+    #[test]
+    fn udp_drops_are_read_from_proc_net_snmp() {
+        let a = udp_rcvbuf_errors().expect("/proc/net/snmp has the Udp lines");
+        let b = udp_rcvbuf_errors().unwrap();
+        assert!(b >= a);
     }
 
     #[test]

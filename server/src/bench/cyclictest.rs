@@ -16,6 +16,8 @@ pub struct CyclicResult {
     pub interval_us: u64,
     /// SCHED_FIFO priority (None: normal scheduling).
     pub priority: Option<u32>,
+    /// The CPU its thread was pinned to (`-a`), as the pipeline thread with `--cpu`.
+    pub cpu: Option<usize>,
     pub samples: u64,
     pub p50_us: f64,
     pub p99_us: f64,
@@ -23,6 +25,8 @@ pub struct CyclicResult {
     pub max_us: f64,
     /// Samples beyond the histogram range.
     pub overflows: u64,
+    /// The hypervisor's steal time during the run, % of all CPU time (as for the cases).
+    pub steal_pct: Option<f64>,
 }
 
 /// Whether `cyclictest` can be run.
@@ -30,8 +34,14 @@ pub fn available() -> bool {
     Command::new("cyclictest").arg("--help").output().is_ok()
 }
 
-/// Run cyclictest for `duration` at `interval_us`; `None` if it is missing or fails.
-pub fn run(duration: Duration, interval_us: u64, priority: Option<u32>) -> Option<CyclicResult> {
+/// Run cyclictest for `duration` at `interval_us`, pinned to `cpu` if given; `None` if it is
+/// missing or fails.
+pub fn run(
+    duration: Duration,
+    interval_us: u64,
+    priority: Option<u32>,
+    cpu: Option<usize>,
+) -> Option<CyclicResult> {
     let mut cmd = Command::new("cyclictest");
     cmd.args(["-q", "-m", "-t1"])
         .arg(format!("-D{}", duration.as_secs().max(1)))
@@ -40,11 +50,23 @@ pub fn run(duration: Duration, interval_us: u64, priority: Option<u32>) -> Optio
     if let Some(p) = priority {
         cmd.arg(format!("-p{p}"));
     }
+    if let Some(c) = cpu {
+        cmd.arg(format!("-a{c}"));
+    }
+    let before = super::case::cpu_times();
     let out = cmd.output().ok()?;
+    let after = super::case::cpu_times();
     if !out.status.success() {
         return None;
     }
-    parse(&String::from_utf8_lossy(&out.stdout), interval_us, priority)
+    let steal_pct = before.zip(after).and_then(|((s0, t0), (s1, t1))| {
+        (t1 > t0).then(|| 100.0 * s1.saturating_sub(s0) as f64 / (t1 - t0) as f64)
+    });
+    parse(&String::from_utf8_lossy(&out.stdout), interval_us, priority).map(|r| CyclicResult {
+        cpu,
+        steal_pct,
+        ..r
+    })
 }
 
 /// Parse `cyclictest -q -h N` output.
@@ -91,6 +113,8 @@ pub fn parse(text: &str, interval_us: u64, priority: Option<u32>) -> Option<Cycl
     Some(CyclicResult {
         interval_us,
         priority,
+        cpu: None,
+        steal_pct: None,
         samples,
         p50_us: q(0.5),
         p99_us: q(0.99),

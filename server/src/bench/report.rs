@@ -185,6 +185,16 @@ impl Report {
                 }
             );
         }
+        for c in self.cases.iter().filter(|c| c.spec.flood) {
+            let _ = writeln!(
+                s,
+                "  {}: {} malformed datagrams sent, {} rejected by the daemon, {} dropped by the kernel (full receive buffers, whole machine)",
+                case_name(c),
+                c.flood_sent,
+                c.host_rejected,
+                c.udp_rcvbuf_drops.map_or("?".into(), |d| d.to_string()),
+            );
+        }
         if !self.cyclictest.is_empty() {
             let _ = writeln!(
                 s,
@@ -193,7 +203,7 @@ impl Report {
             for r in &self.cyclictest {
                 let _ = writeln!(
                     s,
-                    "  -i {:>5} {:<7} p50 {:>5.0}  p99 {:>6.0}  p99.9 {:>6.0}  max {:>6.0}  ({} samples, {} overflows)",
+                    "  -i {:>5} {:<7} p50 {:>5.0}  p99 {:>6.0}  p99.9 {:>6.0}  max {:>6.0}  ({} samples, {} overflows){}{}",
                     r.interval_us,
                     r.priority.map_or("normal".to_string(), |p| format!("fifo{p}")),
                     r.p50_us,
@@ -201,7 +211,9 @@ impl Report {
                     r.p999_us,
                     r.max_us,
                     r.samples,
-                    r.overflows
+                    r.overflows,
+                    r.cpu.map_or(String::new(), |c| format!(", on CPU {c}")),
+                    r.steal_pct.map_or(String::new(), |v| format!(", steal {v:.1} %")),
                 );
             }
             let _ = writeln!(s, "\nour p99 lateness / cyclictest p99:");

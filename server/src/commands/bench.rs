@@ -145,6 +145,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     Duration::from_secs_f64(args.seconds),
                     interval,
                     priority,
+                    args.cpu,
                 ) {
                     report.cyclictest.push(r);
                 }

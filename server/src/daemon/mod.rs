@@ -61,6 +61,9 @@ pub fn run(config: Config) -> anyhow::Result<ExitCode> {
     let params = EngineParams::from_config(&config).context("configuration")?;
     warn_if_ramps_exceed_limits(&params);
     let engine = Engine::new(params).context("pipeline")?;
+    if let Some(cpu) = config.pipeline.cpu() {
+        reserve_cpu(cpu);
+    }
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .thread_name("motiond-io")
@@ -68,6 +71,25 @@ pub fn run(config: Config) -> anyhow::Result<ExitCode> {
         .build()
         .context("tokio runtime")?;
     runtime.block_on(daemon(config, engine))
+}
+
+/// `pipeline.cpu`: keep the calling (main) thread, and so every thread created after it —
+/// the tokio workers, the recorder — off the pipeline's CPU; the pipeline thread then pins
+/// itself to it (see [`crate::pipeline::affinity`] for why).
+fn reserve_cpu(cpu: usize) {
+    match crate::pipeline::affinity::keep_off(cpu) {
+        Ok(true) => tracing::info!(
+            cpu,
+            others = ?crate::pipeline::affinity::allowed().unwrap_or_default(),
+            "CPU reserved for the pipeline thread; the daemon's other threads use the others"
+        ),
+        Ok(false) => tracing::warn!(
+            cpu,
+            "pipeline.cpu: cannot reserve the CPU (not allowed, or the only one allowed); \
+             other threads may share it"
+        ),
+        Err(error) => tracing::warn!(cpu, error = %error, "pipeline.cpu: cannot reserve the CPU"),
+    }
 }
 
 async fn daemon(config: Config, engine: Engine) -> anyhow::Result<ExitCode> {

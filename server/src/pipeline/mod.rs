@@ -6,6 +6,7 @@
 //! [`Engine::new`] + [`Pipeline::spawn`], then write [`Shared::host`] / [`Shared::feedback`],
 //! send [`ControlMsg`]s, read [`Shared::status`], and [`Pipeline::stop`].
 
+pub mod affinity;
 pub mod clock;
 pub mod cueing;
 pub mod engine;

@@ -180,21 +180,13 @@ impl Drop for Pipeline {
 pub fn apply_realtime(settings: &ThreadSettings) -> RtOutcome {
     let mut out = RtOutcome::default();
     if let Some(cpu) = settings.cpu {
-        // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET bounds-checks the index
-        // against the set's size.
-        let rc = unsafe {
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            libc::CPU_SET(cpu, &mut set);
-            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
-        };
-        if rc == 0 {
-            out.pinned = true;
-        } else {
-            tracing::warn!(
+        match super::affinity::pin_to(cpu) {
+            Ok(()) => out.pinned = true,
+            Err(error) => tracing::warn!(
                 cpu,
-                error = %std::io::Error::last_os_error(),
+                error = %error,
                 "cannot pin the pipeline thread; running unpinned"
-            );
+            ),
         }
     }
     if let Some(prio) = settings.realtime_priority {
