@@ -865,7 +865,14 @@ fn thread_cpus(pid: u32) -> Vec<(String, String)> {
 #[test]
 fn pipeline_cpu_pins_the_pipeline_and_keeps_every_other_thread_off_it() {
     let _g = light();
-    let allowed = parse_cpu_list(&thread_cpus(std::process::id())[0].1);
+    let status = std::fs::read_to_string("/proc/self/status").unwrap();
+    let allowed = parse_cpu_list(
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+            .unwrap_or("")
+            .trim(),
+    );
     if !(allowed.contains(&0) && allowed.contains(&1)) {
         eprintln!("skipped: needs CPUs 0 and 1 (allowed: {allowed:?})");
         return;

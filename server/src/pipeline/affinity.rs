@@ -2,11 +2,22 @@
 //! and keep every other thread of the daemon off that CPU.
 //!
 //! Why the second half matters: the pipeline thread runs SCHED_FIFO and, in spin mode, holds
-//! its CPU for `spin_us` + the compute time of every tick, and a tokio worker sharing that CPU
-//! waits that long whenever the pipeline wakes. Measured with `motiond bench --cpu 1` at 1 kHz
-//! under the malformed flood, before this reservation: in 2 of 4 quiet runs the host →
-//! command latency p99 sat at 1.21 ms for whole runs — one tick + `spin_us` + compute — with
-//! the tokio workers seen on the pipeline's CPU; after it, 0.79–0.89 ms in 3 of 3.
+//! its CPU for `spin_us` + the compute time of every tick (≈ 220 µs at the defaults). A tokio
+//! worker sharing that CPU is stopped for that long at every wake-up of the pipeline, and the
+//! host sample it is handling is delayed with it:
+//! - a sample received while the pipeline holds the CPU is time-stamped only after the tick —
+//!   the real latency is then up to one tick + 220 µs, and the measured one understates it;
+//! - a sample time-stamped just before the pipeline wakes reaches the slot just after the
+//!   tick read it, and is used one tick later: one tick + 220 µs, measured.
+//!
+//! The host's rate is locked to the tick grid for minutes (120 Hz against 1 kHz: three arrival
+//! phases), so the second case can hold for a whole run. Measured with `motiond bench --cpu 1`
+//! at 1 kHz, spin, SCHED_FIFO, steal < 0.3 %, under the malformed flood: before the
+//! reservation the host → command latency p99 sat at 1.21 ms (one tick + 210 µs) through whole
+//! runs in 2 of 4 runs; after it, 0.79–0.89 ms in 3 alternated runs, and over 19 runs 2 of 91
+//! 1 kHz windows at steal < 0.5 % went past one tick + 30 µs (1.03 and 1.16 ms). The runs are in
+//! scripts/bench-results/2026-12-13/.
+//!
 //! Reserving the CPU is what `isolcpus`/`cpuset` setups do for a real-time thread; doing it
 //! in the daemon makes `pipeline.cpu` enough on its own.
 //!
