@@ -844,20 +844,24 @@ fn reset_stats_forgets_the_loop_statistics_and_keeps_the_packet_counters() {
 // pipeline.cpu reserves the CPU
 // ---------------------------------------------------------------------------------------
 
+/// `Cpus_allowed_list` of a /proc `status` file, e.g. `0-1`; empty if unreadable.
+fn cpus_allowed(status: &std::path::Path) -> String {
+    std::fs::read_to_string(status)
+        .unwrap_or_default()
+        .lines()
+        .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+        .unwrap_or("")
+        .trim()
+        .to_owned()
+}
+
 /// (thread name, `Cpus_allowed_list`) of every thread of `pid`.
 fn thread_cpus(pid: u32) -> Vec<(String, String)> {
     let mut out = Vec::new();
     for task in std::fs::read_dir(format!("/proc/{pid}/task")).unwrap() {
         let dir = task.unwrap().path();
         let comm = std::fs::read_to_string(dir.join("comm")).unwrap_or_default();
-        let status = std::fs::read_to_string(dir.join("status")).unwrap_or_default();
-        let cpus = status
-            .lines()
-            .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
-            .unwrap_or("")
-            .trim()
-            .to_owned();
-        out.push((comm.trim().to_owned(), cpus));
+        out.push((comm.trim().to_owned(), cpus_allowed(&dir.join("status"))));
     }
     out
 }
@@ -865,14 +869,7 @@ fn thread_cpus(pid: u32) -> Vec<(String, String)> {
 #[test]
 fn pipeline_cpu_pins_the_pipeline_and_keeps_every_other_thread_off_it() {
     let _g = light();
-    let status = std::fs::read_to_string("/proc/self/status").unwrap();
-    let allowed = parse_cpu_list(
-        status
-            .lines()
-            .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
-            .unwrap_or("")
-            .trim(),
-    );
+    let allowed = parse_cpu_list(&cpus_allowed("/proc/self/status".as_ref()));
     if !(allowed.contains(&0) && allowed.contains(&1)) {
         eprintln!("skipped: needs CPUs 0 and 1 (allowed: {allowed:?})");
         return;

@@ -49,7 +49,7 @@ pub struct CaseSpec {
     /// Measurement windows of this case.
     pub windows: u32,
     /// The CPU the daemon's pipeline thread is pinned to (`pipeline.cpu`); the bench's host
-    /// sender and flooder are then kept off it. None: no pinning.
+    /// sender and flooder and the simulated base are then kept off it. None: no pinning.
     pub cpu: Option<usize>,
 }
 
@@ -168,6 +168,18 @@ fn udp_rcvbuf_errors() -> Option<u64> {
     values.split_whitespace().nth(i)?.parse().ok()
 }
 
+/// The steal share, %, of a (steal, total) pair of CPU-time differences; None without time.
+pub fn steal_pct((steal, total): (u64, u64)) -> Option<f64> {
+    (total > 0).then(|| 100.0 * steal as f64 / total as f64)
+}
+
+/// (steal, total) CPU time spent between two [`cpu_times`] readings.
+pub fn cpu_delta(before: Option<(u64, u64)>, after: Option<(u64, u64)>) -> Option<(u64, u64)> {
+    before
+        .zip(after)
+        .map(|((s0, t0), (s1, t1))| (s1.saturating_sub(s0), t1.saturating_sub(t0)))
+}
+
 /// (steal, total) CPU time since boot, in /proc/stat ticks (the `cpu` line).
 pub fn cpu_times() -> Option<(u64, u64)> {
     let stat = std::fs::read_to_string("/proc/stat").ok()?;
@@ -246,9 +258,7 @@ fn measure_window(
         overruns: l["overruns"].as_u64().unwrap_or(0),
         skipped: l["skipped_ticks"].as_u64().unwrap_or(0),
         caught_up: s["caught_up_ticks"].as_u64().unwrap_or(0),
-        cpu: before
-            .zip(after)
-            .map(|((s0, t0), (s1, t1))| (s1.saturating_sub(s0), t1.saturating_sub(t0))),
+        cpu: cpu_delta(before, after),
         rcvbuf_drops: drops0.zip(drops1).map(|(a, b)| b.saturating_sub(a)),
     };
     Ok((window, sent, time))
@@ -572,19 +582,12 @@ filter = "info"
             },
             state: s["state"].as_str().unwrap_or("?").to_owned(),
             fault: s["fault"]["kind"].as_str().map(str::to_owned),
-            steal_pct: (total > 0).then(|| 100.0 * steal as f64 / total as f64),
+            steal_pct: steal_pct((steal, total)),
             window_lateness_p99_us: lateness.iter().map(|p| p.p99).collect(),
             window_latency_p99_us: latency.iter().map(|p| p.p99).collect(),
             window_steal_pct: windows
                 .iter()
-                .filter_map(|w| w.cpu)
-                .map(|(s, t)| {
-                    if t > 0 {
-                        100.0 * s as f64 / t as f64
-                    } else {
-                        0.0
-                    }
-                })
+                .filter_map(|w| w.cpu.and_then(steal_pct))
                 .collect(),
             udp_rcvbuf_drops: windows.iter().map(|w| w.rcvbuf_drops).sum::<Option<u64>>(),
         })

@@ -59,9 +59,7 @@ pub fn run(
     if !out.status.success() {
         return None;
     }
-    let steal_pct = before.zip(after).and_then(|((s0, t0), (s1, t1))| {
-        (t1 > t0).then(|| 100.0 * s1.saturating_sub(s0) as f64 / (t1 - t0) as f64)
-    });
+    let steal_pct = super::case::cpu_delta(before, after).and_then(super::case::steal_pct);
     parse(&String::from_utf8_lossy(&out.stdout), interval_us, priority).map(|r| CyclicResult {
         cpu,
         steal_pct,

@@ -55,8 +55,8 @@ pub struct Args {
     /// Measurement windows per case (and as many flood windows, interleaved).
     #[arg(long, default_value_t = 5)]
     pub windows: u32,
-    /// Pin the daemon's pipeline thread to this CPU (`pipeline.cpu`) and keep the bench's
-    /// host sender and flooder off it.
+    /// Reserve this CPU for the daemon's pipeline thread (`pipeline.cpu`), keep the bench's
+    /// host sender, flooder and simulated base off it, and run cyclictest on it.
     #[arg(long)]
     pub cpu: Option<usize>,
     /// Run the allocation check over this many steady-state ticks (at 1 kHz) instead of
