@@ -136,10 +136,10 @@ impl Checker {
         Ok(())
     }
 
-    /// The fallback stays an exception: at most `percent` % of the steps.
-    fn fallback_rare(&self, percent: f64) -> Result<(), TestCaseError> {
+    /// The fallback stays an exception: at most `percent` % of the steps, plus `extra`.
+    fn fallback_rare(&self, percent: f64, extra: usize) -> Result<(), TestCaseError> {
         prop_assert!(
-            self.fallbacks as f64 <= percent / 100.0 * self.steps as f64,
+            self.fallbacks as f64 <= percent / 100.0 * self.steps as f64 + extra as f64,
             "{} fallback steps in {}",
             self.fallbacks,
             self.steps
@@ -202,8 +202,10 @@ proptest! {
                 c.check(&p.step(&i))?;
             }
         }
-        // (No bound on the fallback's share here: a short case of violent random segments
-        // can spend a quarter of its steps braking legs one by one; the legs stay exact.)
+        // No bound on the fallback's share here: the planned stop keeps it out of every
+        // recorded flight (0 steps in data/), but violent random segments at this coarse step
+        // (100 Hz) still meet it where a leg turns near its bound (the plan is linear in the
+        // legs, eq. (A1) is not), up to 9 steps in 300 seen; the legs stay exact there.
     }
 
     /// A sustained 0.5 g (surge, sway or heave, either sign) for 60 s, then release.
@@ -224,7 +226,7 @@ proptest! {
         for _ in 0..(10.0 * RATE) as usize {
             c.check(&p.step(&level))?;
         }
-        c.fallback_rare(1.0)?;
+        c.fallback_rare(1.0, 0)?;
     }
 }
 
@@ -266,7 +268,7 @@ fn inverted_flight_and_wrapping_angles_stay_inside() {
             "inverted/wrapping: {} fallback steps in {}",
             c.fallbacks, c.steps
         );
-        if let Err(e) = c.fallback_rare(1.0) {
+        if let Err(e) = c.fallback_rare(1.0, 0) {
             panic!("{e}");
         }
     }

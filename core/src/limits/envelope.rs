@@ -67,6 +67,17 @@ impl LegEnvelope {
         (lo, hi)
     }
 
+    /// The part of [`velocity_window`](Self::velocity_window) that the position `l` sets
+    /// (velocity limit and braking distance to either end), without the acceleration
+    /// window around the current velocity.
+    #[inline]
+    pub fn position_window(&self, l: f64) -> (f64, f64) {
+        let (a, dt, vmax) = (self.accel_limit_mps2, self.dt_s, self.velocity_limit_mps);
+        let up = stopping_speed(self.hi_m - l, a, dt);
+        let down = stopping_speed(l - self.lo_m, a, dt);
+        (-(vmax.min(down)), vmax.min(up))
+    }
+
     /// Whether the step from `(l, v)` to the length `l_next` stays inside the envelope
     /// (with a relative slack of 1e-9 for rounding).
     #[inline]

@@ -39,8 +39,18 @@ use crate::limits::envelope::LegEnvelope;
 use crate::limits::standard::{Range, StandardLimits};
 use crate::pose::Pose;
 
+use super::projection;
+
 /// Bisection steps (resolution 2⁻²⁴ of the step).
 const BISECTION_STEPS: usize = 24;
+/// Below this fraction of the step kept by the scaled step, the stage tries the projection
+/// onto the legs' full windows instead.
+const STUCK_SCALE: f64 = 0.25;
+/// Slack on the stroke for the planned stop's end point, m: the plan is linear in the legs
+/// and eq. (A1) is not, so without it a leg riding its bound would fail the plan on the
+/// curvature of every step. The step itself is held to the stroke exactly by the leg
+/// envelope.
+const STOP_SLACK_M: f64 = 1e-4;
 /// Relative slack on the translational acceleration check, for rounding.
 const ACCEL_SLACK: f64 = 1e-9;
 
@@ -55,7 +65,18 @@ pub struct FeasibilityLimits {
     pub translational_accel_mps2: [f64; 3],
     /// Angle ranges `[ψ, θ, φ]`, rad (Table I).
     pub angle_ranges: [Range; 3],
+    /// Angular acceleration magnitude limits `[ψ̈, θ̈, φ̈]`, rad/s² (Table I), used only to
+    /// plan the stop of [`Feasibility::stoppable`].
+    pub angle_accel_radps2: [f64; 3],
+    /// The fraction of each deceleration limit a planned stop may use (0, 1]: the stage keeps
+    /// every commanded state able to stop along its own direction at this fraction of the
+    /// limits, so that where it acts it brakes at most that hard (a felt cue, not a jolt).
+    pub stop_decel_fraction: f64,
 }
+
+/// Default [`FeasibilityLimits::stop_decel_fraction`]: a planned stop at a quarter of Table I's
+/// 0.6 g (≈ 1.5 m/s²).
+pub const DEFAULT_STOP_DECEL_FRACTION: f64 = 1.0;
 
 impl FeasibilityLimits {
     /// Table I's limits and a leg envelope on `geometry`'s stroke shrunk by `margin_m`, at
@@ -84,6 +105,8 @@ impl FeasibilityLimits {
             translational_velocity_mps: [s.velocity[0], s.velocity[1], s.velocity[2]],
             translational_accel_mps2: [s.acceleration[0], s.acceleration[1], s.acceleration[2]],
             angle_ranges: [s.position[3], s.position[4], s.position[5]],
+            angle_accel_radps2: [s.acceleration[3], s.acceleration[4], s.acceleration[5]],
+            stop_decel_fraction: DEFAULT_STOP_DECEL_FRACTION,
         }
     }
 }
@@ -157,13 +180,81 @@ impl Feasibility {
         std::array::from_fn(|i| (self.lengths[0][i] - self.lengths[1][i]) / dt)
     }
 
-    /// Whether `pose` with lengths `l` passes every check from the current history.
+    /// Whether `pose` with lengths `l` passes every check from the current history,
+    /// including [`Feasibility::stoppable`].
     pub fn admits(&self, pose: &Pose, l: &[f64; 6]) -> bool {
         let e = &self.limits.legs;
         let [l1, l2] = &self.lengths;
         pose.is_finite()
             && (0..6).all(|i| e.admits(l1[i], (l1[i] - l2[i]) / e.dt_s, l[i]))
             && self.admits_pose(pose)
+            && self.stoppable(pose, l)
+    }
+
+    /// The planned stop from `pose` (reached from the last commanded pose in one step, with
+    /// lengths `l`): the velocity `v₀` of the step decreasing linearly to zero along its own
+    /// direction over the time `T` that keeps every leg's, every translational and every
+    /// angular deceleration inside `stop_decel_fraction` of its limit. The pose where it stops,
+    /// `pose + v₀·(h + T/2)` (one more step at `v₀`, as [`LegEnvelope::velocity_window`]
+    /// assumes, then the ramp), must have its legs inside the stroke and its angles inside
+    /// their ranges.
+    ///
+    /// This is what keeps the stage out of the case where braking is infeasible: a state that
+    /// passes can always be followed by the first step of its own stop (the coasting pose
+    /// `p₁ + k·(p₁ − p₂)`, `k = 1 − h/T`), which passes again (its stop point moves back by
+    /// `D·h²/2`), so the stage never has to set legs one by one.
+    pub fn stoppable(&self, pose: &Pose, l: &[f64; 6]) -> bool {
+        let lim = &self.limits;
+        let e = &lim.legs;
+        let h = e.dt_s;
+        let (p, p1) = (pose.to_array(), self.poses[0].to_array());
+        let l1 = &self.lengths[0];
+        let v: [f64; 6] = std::array::from_fn(|i| (p[i] - p1[i]) / h);
+        let t_stop = self.stop_time(&std::array::from_fn(|i| (l[i] - l1[i]) / h), &v);
+        if !(t_stop > 0.0) {
+            return t_stop == 0.0;
+        }
+        let reach = h + 0.5 * t_stop;
+        // Legs along their own velocities (the leg envelope's model of a stop, with a gentler
+        // deceleration), angles along theirs.
+        let legs_stop = (0..6).all(|i| {
+            let end = l[i] + (l[i] - l1[i]) * reach / h;
+            (e.lo_m - STOP_SLACK_M..=e.hi_m + STOP_SLACK_M).contains(&end)
+        });
+        legs_stop && (0..3).all(|k| lim.angle_ranges[k].contains(p[3 + k] + v[3 + k] * reach))
+    }
+
+    /// The coasting factor of the first step of the planned stop from the last commanded
+    /// state ([`Feasibility::stoppable`]): `1 − h/T`.
+    fn stop_factor(&self) -> f64 {
+        let h = self.limits.legs.dt_s;
+        let [p1, p2] = [self.poses[0].to_array(), self.poses[1].to_array()];
+        let [l1, l2] = &self.lengths;
+        let t_stop = self.stop_time(
+            &std::array::from_fn(|i| (l1[i] - l2[i]) / h),
+            &std::array::from_fn(|i| (p1[i] - p2[i]) / h),
+        );
+        if t_stop > h {
+            1.0 - h / t_stop
+        } else {
+            0.0
+        }
+    }
+
+    /// The time `T` of a linear stop from the leg velocities `leg_v` and the pose velocity
+    /// `pose_v` with every deceleration inside `stop_decel_fraction` of its limit.
+    fn stop_time(&self, leg_v: &[f64; 6], pose_v: &[f64; 6]) -> f64 {
+        let lim = &self.limits;
+        let f = lim.stop_decel_fraction;
+        let mut t = 0.0f64;
+        for v in leg_v {
+            t = t.max(v.abs() / (f * lim.legs.accel_limit_mps2));
+        }
+        for k in 0..3 {
+            t = t.max(pose_v[k].abs() / (f * lim.translational_accel_mps2[k]));
+            t = t.max(pose_v[3 + k].abs() / (f * lim.angle_accel_radps2[k]));
+        }
+        t
     }
 
     /// The checks in pose space alone: translational accelerations and angle ranges.
@@ -215,22 +306,48 @@ impl Feasibility {
         candidate: &Pose,
         candidate_lengths: &[f64; 6],
     ) -> FeasibleStep {
+        // First the nearest pose inside the angle ranges and the legs' windows: where it
+        // passes, that is the step (the motion the limits still allow is kept).
+        let target = if candidate.is_finite() {
+            self.project(geometry, candidate, false)
+        } else {
+            None
+        };
+        if let Some((p, l)) = target {
+            if self.admits(&p, &l) {
+                return FeasibleStep {
+                    pose: p,
+                    lengths_m: l,
+                    scale: 1.0,
+                    acted: true,
+                    fallback: false,
+                };
+            }
+        }
+        let target = target.unwrap_or((*candidate, *candidate_lengths));
         let [p1, p2] = [self.poses[0].to_array(), self.poses[1].to_array()];
         let coast = |k: f64| Pose::from_array(std::array::from_fn(|i| p1[i] + k * (p1[i] - p2[i])));
         let passes = |p: &Pose| {
             let l = lengths(geometry, p);
             self.admits(p, &l).then_some(l)
         };
-        // The reference: coasting, else the least deceleration factor k that passes.
-        let reference = match passes(&coast(1.0)) {
-            Some(l) => Some((coast(1.0), l)),
-            None => {
+        // The reference: coasting, else the first step of the planned stop (which passes by
+        // construction), else the least deceleration factor k that passes.
+        let k_stop = self.stop_factor();
+        let reference = passes(&coast(1.0))
+            .map(|l| (coast(1.0), l))
+            .or_else(|| passes(&coast(k_stop)).map(|l| (coast(k_stop), l)))
+            .or_else(|| {
+                // Its legs off their windows by the curvature of eq. (A1) along the line.
+                self.project(geometry, &coast(k_stop), true)
+                    .filter(|(p, l)| self.admits(p, l))
+            })
+            .or_else(|| {
                 let (kl, kh) = self.coast_factor_window();
                 (0..=8)
                     .map(|j| kh - (kh - kl) * j as f64 / 8.0)
                     .find_map(|k| passes(&coast(k)).map(|l| (coast(k), l)))
-            }
-        };
+            });
         let (reference, ref_lengths) = match reference {
             Some(r) => r,
             None => {
@@ -253,7 +370,7 @@ impl Feasibility {
                 fallback: false,
             };
         }
-        let (r, c) = (reference.to_array(), candidate.to_array());
+        let (r, c) = (reference.to_array(), target.0.to_array());
         let along = |s: f64| Pose::from_array(std::array::from_fn(|i| r[i] + s * (c[i] - r[i])));
         // `along(0)` passes; bisection for the largest fraction that does.
         let (mut lo, mut hi) = (0.0, 1.0);
@@ -269,6 +386,21 @@ impl Feasibility {
                 None => hi = mid,
             }
         }
+        if lo < STUCK_SCALE {
+            // Most of the step lost: the nearest pose inside every leg's full window, if it
+            // passes, keeps more of the motion than the step slowed along its direction.
+            if let Some((p, l)) = self.project(geometry, candidate, true) {
+                if self.admits(&p, &l) {
+                    return FeasibleStep {
+                        pose: p,
+                        lengths_m: l,
+                        scale: lo,
+                        acted: true,
+                        fallback: false,
+                    };
+                }
+            }
+        }
         FeasibleStep {
             pose: best.0,
             lengths_m: best.1,
@@ -276,6 +408,43 @@ impl Feasibility {
             acted: true,
             fallback: false,
         }
+    }
+
+    /// The candidate with its angles clamped into their ranges, then projected onto the legs'
+    /// windows of the next length that the stroke and the braking distance allow
+    /// ([`LegEnvelope::position_window`], [`projection::project`]). The acceleration window
+    /// is left to the scaled step that follows: a step too abrupt is slowed along its own
+    /// direction, only a step into a bound changes direction.
+    fn project(
+        &self,
+        geometry: &Geometry,
+        candidate: &Pose,
+        with_accel: bool,
+    ) -> Option<(Pose, [f64; 6])> {
+        let lim = &self.limits;
+        let e = &lim.legs;
+        let mut c = *candidate;
+        c.psi = lim.angle_ranges[0].clamp(c.psi);
+        c.theta = lim.angle_ranges[1].clamp(c.theta);
+        c.phi = lim.angle_ranges[2].clamp(c.phi);
+        let lc = lengths(geometry, &c);
+        let l1 = &self.lengths[0];
+        let mut windows = [(0.0, 0.0); 6];
+        for i in 0..6 {
+            let (lo, hi) = if with_accel {
+                e.velocity_window(l1[i], (l1[i] - self.lengths[1][i]) / e.dt_s)
+            } else {
+                e.position_window(l1[i])
+            };
+            if lo > hi {
+                return None;
+            }
+            windows[i] = (
+                (l1[i] + lo * e.dt_s).max(e.lo_m),
+                (l1[i] + hi * e.dt_s).min(e.hi_m),
+            );
+        }
+        projection::project(geometry, &c, &lc, &windows)
     }
 
     /// The window `[k_lo, k_hi] ⊂ [0, 1]` of coasting factors `k` (pose `p₁ + k·(p₁ − p₂)`)

@@ -27,6 +27,7 @@ pub mod feasibility;
 pub mod lead;
 pub mod low_pass;
 pub mod params;
+pub mod projection;
 pub mod rate_scaling;
 pub mod signal_shaping;
 pub mod tilt_rates;

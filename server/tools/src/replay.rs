@@ -222,7 +222,11 @@ pub fn run(opts: &Options) -> anyhow::Result<ExitCode> {
             spare_rows: Vec::new(),
             spare_bytes: Vec::new(),
         };
+        let limited_before = replayer.limited_ticks();
         let stepped = step_flight(&mut replayer, &flight, recorder.as_mut(), &mut batches);
+        if let Some(r) = recorder.as_mut() {
+            r.set_output_limiter_ticks(replayer.limited_ticks() - limited_before);
+        }
         drop(batches);
         (write_thread.join(), stepped)
     });

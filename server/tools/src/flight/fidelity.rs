@@ -240,6 +240,8 @@ pub struct FidelityRecorder {
     tilt_limit: Option<f64>,
     limiter_params: LimiterParams,
     limiter: Option<Limiter>,
+    /// The output-limiter count comes from the engine ([`Self::set_output_limiter_ticks`]).
+    engine_limiter: bool,
     input: [Vec<f64>; 6],
     felt: [Vec<f64>; 6],
     tilt: Vec<f64>,
@@ -277,6 +279,7 @@ impl FidelityRecorder {
             tilt_limit: None,
             limiter_params,
             limiter: None,
+            engine_limiter: false,
             input: Default::default(),
             felt: Default::default(),
             tilt: Vec::new(),
@@ -321,6 +324,15 @@ impl FidelityRecorder {
         self
     }
 
+    /// The count of ticks in which the output limiter changed a command, taken from the
+    /// engine that ran the flight (replay: the daemon's own limiter) instead of this
+    /// recorder's replica, which starts at rest at the first recorded step and so cannot know
+    /// the legs' velocity when the flight was entered from a trim.
+    pub fn set_output_limiter_ticks(&mut self, ticks: u64) {
+        self.violations.output_limiter = usize::try_from(ticks).unwrap_or(usize::MAX);
+        self.engine_limiter = true;
+    }
+
     /// Make room for `steps` steps (then [`push`](Self::push) does not allocate).
     pub fn reserve(&mut self, steps: usize) {
         for v in self.input.iter_mut().chain(self.felt.iter_mut()) {
@@ -344,6 +356,7 @@ impl FidelityRecorder {
         self.limit_neg = limit_neg;
         self.limit_pos = limit_pos;
         self.limiter = None;
+        self.engine_limiter = false;
         self.prev_pose = None;
         self.prev_vel = None;
         self.pose_min = [f64::INFINITY; 6];
@@ -453,8 +466,10 @@ impl FidelityRecorder {
             .limiter
             .get_or_insert_with(|| Limiter::new(params, o.lengths_m));
         let (_, report) = limiter.step(&o.lengths_m);
-        self.violations.output_limiter +=
-            usize::from(report.limited_legs > 0 || report.non_finite_target || report.fallback);
+        if !self.engine_limiter {
+            self.violations.output_limiter +=
+                usize::from(report.limited_legs > 0 || report.non_finite_target || report.fallback);
+        }
         self.violations.feasibility_fallback += usize::from(o.flags.feasibility_fallback);
         self.feasibility_steps += usize::from(o.flags.feasibility);
         self.limited_steps += usize::from(o.flags.limited());
