@@ -20,6 +20,10 @@ pub const DEFAULT_NATIVE_BIND: &str = "127.0.0.1:47100";
 pub const DEFAULT_FGFS_BIND: &str = "127.0.0.1:47101";
 /// X-Plane listener used by the example configurations (47102/udp; not a default).
 pub const EXAMPLE_XPLANE_BIND: &str = "127.0.0.1:47102";
+/// X-Plane `RREF` listener used by the example configurations (47103/udp; not a default).
+pub const EXAMPLE_XPLANE_RREF_BIND: &str = "127.0.0.1:47103";
+/// Default address of X-Plane's UDP receive port, where `RREF` subscriptions go (49000/udp).
+pub const DEFAULT_XPLANE_ADDRESS: &str = "127.0.0.1:49000";
 /// Default destination of actuator commands: `motiond sim-base`'s listener (47200/udp).
 pub const DEFAULT_DRIVER_COMMAND_TO: &str = "127.0.0.1:47200";
 /// Default driver feedback listener (47201/udp).
@@ -218,14 +222,18 @@ pub use motiond_protocol::HostFormat;
 pub struct HostSection {
     /// Listen address, `ip:port`.
     pub bind: SocketAddr,
-    /// `"native"`, `"fgfs"`, `"xplane"` or `"auto"`.
+    /// `"native"`, `"fgfs"`, `"xplane"`, `"xplane-rref"` or `"auto"`.
     pub format: HostFormat,
     /// Source IPs accepted; empty = any.
     pub allow: Vec<IpAddr>,
     /// With `format = "xplane"` (or `"auto"`): 11 (Q, P, R in rad/s) or 12 (P, Q, R in deg/s).
     pub xplane_version: u32,
-    /// With `format = "fgfs"` (or `"auto"`): refuse streams whose A_Z has the wrong sign.
+    /// With `format = "fgfs"` or `"xplane-rref"` (or `"auto"`): refuse streams whose vertical
+    /// specific force has the wrong sign.
     pub gravity_check: bool,
+    /// With `format = "xplane-rref"`: X-Plane's UDP receive port, `ip:port`, where the
+    /// listener sends its `RREF` subscription (from `bind`, so the answers come back to it).
+    pub xplane_address: SocketAddr,
 }
 
 impl Default for HostSection {
@@ -236,6 +244,7 @@ impl Default for HostSection {
             allow: Vec::new(),
             xplane_version: 12,
             gravity_check: true,
+            xplane_address: addr(DEFAULT_XPLANE_ADDRESS),
         }
     }
 }
@@ -556,6 +565,8 @@ mod tests {
             DEFAULT_NATIVE_BIND,
             DEFAULT_FGFS_BIND,
             EXAMPLE_XPLANE_BIND,
+            EXAMPLE_XPLANE_RREF_BIND,
+            DEFAULT_XPLANE_ADDRESS,
             DEFAULT_DRIVER_COMMAND_TO,
             DEFAULT_DRIVER_FEEDBACK_BIND,
             DEFAULT_CONTROL_BIND,
@@ -563,7 +574,10 @@ mod tests {
         .iter()
         .map(|s| s.parse::<SocketAddr>().unwrap().port())
         .collect();
-        assert_eq!(ports, [47100, 47101, 47102, 47200, 47201, 47300]);
+        assert_eq!(
+            ports,
+            [47100, 47101, 47102, 47103, 49000, 47200, 47201, 47300]
+        );
         let c = Config::default();
         assert_eq!(c.host.len(), 2);
         assert_eq!(c.host[1].bind.port(), 47101);

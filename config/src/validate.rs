@@ -13,7 +13,7 @@ use motiond_core::washout::WashoutParams;
 
 use crate::error::{ConfigError, Problem};
 use crate::geometry_file::{geometry_error_key, read_geometry_file};
-use crate::schema::{BaseKind, Config};
+use crate::schema::{BaseKind, Config, HostFormat, HostSection};
 
 /// Accepted pipeline rates, Hz.
 pub const RATE_HZ_RANGE: RangeInclusive<u32> = 30..=2000;
@@ -225,6 +225,7 @@ impl Config {
                     format!("{} is neither 11 nor 12", h.xplane_version),
                 );
             }
+            check_xplane_address(p, &key, h);
             udp_binds.push((format!("{key}.bind"), h.bind));
         }
         udp_binds.push(("driver.feedback_bind".to_owned(), self.driver.feedback_bind));
@@ -475,4 +476,36 @@ fn check_washout_values(p: &mut Problems, w: &WashoutParams) {
     p.positive("washout.trim_tau_mps", w.trim_tau_mps);
     p.positive("washout.trim_tolerance_mps2", w.trim_tolerance_mps2);
     p.positive("washout.rate_derivative_tau_s", w.rate_derivative_tau_s);
+}
+
+/// `host[i].xplane_address`: a concrete address (a subscription cannot go to port 0 or to
+/// "any"); with `format = "xplane-rref"` also one the listener's socket can send to (the
+/// requests leave from `bind`, so the answers come back to it).
+fn check_xplane_address(p: &mut Problems, key: &str, h: &HostSection) {
+    let (to, bind) = (h.xplane_address, h.bind);
+    let name = format!("{key}.xplane_address");
+    if to.port() == 0 || to.ip().is_unspecified() {
+        p.push(
+            name,
+            format!("{to} is not an address X-Plane can listen on (port 0 or an unspecified IP)"),
+        );
+        return;
+    }
+    if h.format != HostFormat::XplaneRref {
+        return;
+    }
+    if to.is_ipv4() != bind.is_ipv4() {
+        p.push(
+            name,
+            format!("{to} and {key}.bind {bind} are not of the same IP version"),
+        );
+    } else if bind.ip().is_loopback() && !to.ip().is_loopback() {
+        p.push(
+            name,
+            format!(
+                "{to} cannot be reached from the loopback bind {bind}: bind {key}.bind to an \
+                 address of the interface that reaches X-Plane (or 0.0.0.0)"
+            ),
+        );
+    }
 }

@@ -228,8 +228,10 @@ fn the_full_example_reads_its_geometry_relative_to_itself() {
     let c = load_with_env(Some(&repo_file("config/motiond.full.toml")), &no_env()).unwrap();
     assert_eq!(c.geometry.base, BaseKind::File);
     assert!(c.geometry.file.exists(), "{}", c.geometry.file.display());
-    assert_eq!(c.host.len(), 3);
+    assert_eq!(c.host.len(), 4);
     assert_eq!(c.host[2].allow.len(), 2);
+    assert_eq!(c.host[3].format, HostFormat::XplaneRref);
+    assert_eq!(c.host[3].xplane_address.port(), 49000);
     let g = c.geometry().unwrap();
     let builtin = motiond_core::Geometry::langley(0.6487).unwrap();
     for i in 0..6 {

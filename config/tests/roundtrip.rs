@@ -11,7 +11,7 @@ fn arb_config() -> impl Strategy<Value = Config> {
         (30u32..=2000, prop::bool::ANY, 0u32..=99, -1i32..8),
         (20u64..5000, 0.1f64..10.0, 20u64..5000),
         (0.0f64..0.1, 0.1f64..2.0, 0.5f64..0.7),
-        prop::collection::vec((1024u16..65535, 0usize..4, prop::bool::ANY), 1..4),
+        prop::collection::vec((1024u16..65535, 0usize..5, prop::bool::ANY), 1..4),
         (prop::bool::ANY, "[a-zA-Z0-9_-]{0,16}"),
     )
         .prop_map(|(p, w, s, hosts, (json, token))| {
@@ -34,6 +34,7 @@ fn arb_config() -> impl Strategy<Value = Config> {
                         HostFormat::Native,
                         HostFormat::Fgfs,
                         HostFormat::Xplane,
+                        HostFormat::XplaneRref,
                         HostFormat::Auto,
                     ][f],
                     gravity_check: g,

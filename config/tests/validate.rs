@@ -192,6 +192,41 @@ fn duplicate_udp_ports_and_bad_host_settings() {
 }
 
 #[test]
+fn xplane_rref_address_is_checked_naming_the_key() {
+    let rref = |bind: &str, to: &str| {
+        from(&format!(
+            "[[host]]\nbind = \"{bind}\"\nformat = \"xplane-rref\"\nxplane_address = \"{to}\"\n"
+        ))
+    };
+    rref("127.0.0.1:47103", "127.0.0.1:49000")
+        .validate()
+        .unwrap();
+    rref("0.0.0.0:47103", "192.168.1.21:49000")
+        .validate()
+        .unwrap();
+    assert_eq!(
+        keys(&rref("127.0.0.1:47103", "127.0.0.1:0")),
+        ["host[0].xplane_address"]
+    );
+    assert_eq!(
+        keys(&rref("0.0.0.0:47103", "0.0.0.0:49000")),
+        ["host[0].xplane_address"]
+    );
+    let p = problems(&rref("127.0.0.1:47103", "192.168.1.21:49000"));
+    assert_eq!(p.len(), 1);
+    assert_eq!(p[0].key, "host[0].xplane_address");
+    assert!(p[0].message.contains("loopback bind"), "{}", p[0]);
+    assert_eq!(
+        keys(&rref("[::1]:47103", "127.0.0.1:49000")),
+        ["host[0].xplane_address"]
+    );
+    // Another format ignores a remote address (the key is unused there).
+    from("[[host]]\nxplane_address = \"192.168.1.21:49000\"\n")
+        .validate()
+        .unwrap();
+}
+
+#[test]
 fn driver_destination_and_control_limits() {
     assert_eq!(
         keys(&from("[driver]\ncommand_to = \"0.0.0.0:47200\"\n")),

@@ -85,8 +85,12 @@ pub enum DecodeError {
         /// The vertical specific force as decoded, m/s² (z down).
         f_z_mps2: f64,
     },
-    /// A record the adapter needs is absent (X-Plane: enable the row in Data Output).
-    #[error("{format}: record {index} is missing (enable it in the sender's data output)")]
+    /// A record the adapter needs is absent (X-Plane `DATA`: enable the row in Data Output;
+    /// `RREF`: the dataref of that index has not been answered yet).
+    #[error(
+        "{format}: record {index} is missing (enable it in the sender's data output; for \
+         xplane-rref: that dataref has not been answered yet)"
+    )]
     MissingRecord {
         /// Format name.
         format: &'static str,

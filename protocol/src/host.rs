@@ -6,7 +6,7 @@ use std::str::FromStr;
 use motiond_core::AircraftState;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use crate::{fgfs, native, xplane, DecodeError};
+use crate::{fgfs, native, xplane, xplane_rref, DecodeError};
 
 /// One validated host sample: SI, body axes, every value finite and plausible.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,7 +32,8 @@ impl From<native::HostPacket> for HostSample {
     }
 }
 
-/// Wire format of a host listener (serde: `"native"`, `"fgfs"`, `"xplane"`, `"auto"`).
+/// Wire format of a host listener (serde: `"native"`, `"fgfs"`, `"xplane"`, `"xplane-rref"`,
+/// `"auto"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum HostFormat {
@@ -43,6 +44,11 @@ pub enum HostFormat {
     Fgfs,
     /// X-Plane UDP `DATA` ([`xplane`]).
     Xplane,
+    /// X-Plane UDP `RREF` answers to motiond's dataref subscription ([`xplane_rref`]). The
+    /// listener sends the subscription; [`recognize`] never guesses it (`auto` subscribes to
+    /// nothing).
+    #[serde(rename = "xplane-rref")]
+    XplaneRref,
     /// Recognised per packet by size and magic ([`recognize`]).
     Auto,
 }
@@ -54,6 +60,7 @@ impl HostFormat {
             HostFormat::Native => "native",
             HostFormat::Fgfs => "fgfs",
             HostFormat::Xplane => "xplane",
+            HostFormat::XplaneRref => "xplane-rref",
             HostFormat::Auto => "auto",
         }
     }
@@ -67,7 +74,7 @@ impl fmt::Display for HostFormat {
 
 /// Error of [`HostFormat::from_str`].
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown host format {0:?} (expected native, fgfs, xplane or auto)")]
+#[error("unknown host format {0:?} (expected native, fgfs, xplane, xplane-rref or auto)")]
 pub struct UnknownFormat(pub String);
 
 impl FromStr for HostFormat {
@@ -77,6 +84,7 @@ impl FromStr for HostFormat {
             "native" => Ok(HostFormat::Native),
             "fgfs" => Ok(HostFormat::Fgfs),
             "xplane" => Ok(HostFormat::Xplane),
+            "xplane-rref" => Ok(HostFormat::XplaneRref),
             "auto" => Ok(HostFormat::Auto),
             _ => Err(UnknownFormat(s.to_owned())),
         }
@@ -199,7 +207,9 @@ pub fn recognize(bytes: &[u8]) -> Option<HostFormat> {
 
 /// Decodes one host datagram in `format` (or, with [`HostFormat::Auto`], the format
 /// [`recognize`] finds). Total: any bytes → `Ok` with finite, plausible values, or a typed
-/// error.
+/// error. [`HostFormat::XplaneRref`] is decoded on its own here (a fresh
+/// [`xplane_rref::RrefDecoder`]): only an answer carrying every dataref gives a sample; a
+/// listener keeps one decoder and accumulates answers (see [`rref_incomplete`]).
 pub fn decode_host(
     format: HostFormat,
     opts: &HostOptions,
@@ -224,9 +234,24 @@ pub fn decode_host_detect(
         HostFormat::Native => native::decode(bytes).map(HostSample::from),
         HostFormat::Fgfs => fgfs::decode(bytes, opts),
         HostFormat::Xplane => xplane::decode(bytes, opts),
+        HostFormat::XplaneRref => {
+            let mut decoder = xplane_rref::RrefDecoder::new();
+            decoder
+                .decode(bytes, opts)
+                .and_then(|s| s.ok_or_else(|| rref_incomplete(&decoder)))
+        }
         HostFormat::Auto => Err(DecodeError::Unrecognized { len: bytes.len() }),
     }?;
     Ok((format, sample))
+}
+
+/// The refusal of an `RREF` answer that was applied but leaves `decoder` without a value of
+/// some dataref yet (`MissingRecord`, index = the first dataref still awaited).
+pub fn rref_incomplete(decoder: &xplane_rref::RrefDecoder) -> DecodeError {
+    DecodeError::MissingRecord {
+        format: HostFormat::XplaneRref.name(),
+        index: decoder.missing().next().map_or(-1, |d| d.index()),
+    }
 }
 
 #[cfg(test)]
@@ -243,6 +268,15 @@ mod tests {
         assert_eq!(f, HostFormat::Auto);
         assert_eq!("fgfs".parse::<HostFormat>(), Ok(HostFormat::Fgfs));
         assert!("FGFS".parse::<HostFormat>().is_err());
+        assert_eq!(
+            serde_json::to_string(&HostFormat::XplaneRref).unwrap(),
+            "\"xplane-rref\""
+        );
+        assert_eq!(
+            "xplane-rref".parse::<HostFormat>(),
+            Ok(HostFormat::XplaneRref)
+        );
+        assert_eq!(HostFormat::XplaneRref.to_string(), "xplane-rref");
         let o: HostOptions =
             serde_json::from_str(r#"{"xplane_version": 11, "gravity_check": false}"#).unwrap();
         assert_eq!(o.xplane_version, XplaneVersion::V11);
@@ -251,6 +285,27 @@ mod tests {
         assert_eq!(o, HostOptions::default());
         assert!(serde_json::from_str::<HostOptions>(r#"{"xplane_version": 9}"#).is_err());
         assert_eq!(serde_json::to_string(&XplaneVersion::V11).unwrap(), "11");
+    }
+
+    #[test]
+    fn rref_decodes_a_whole_answer_and_names_the_first_missing_dataref() {
+        use xplane_rref::{encode_answer, write_answer, Dataref, RrefFrame};
+        let o = HostOptions::default();
+        let whole = encode_answer(&RrefFrame::LEVEL);
+        let s = decode_host(HostFormat::XplaneRref, &o, &whole).unwrap();
+        assert!((s.state.specific_force_mps2.z + motiond_core::G).abs() < 1e-6);
+        // Only g_axil and g_side: g_nrml (index 2) is the first one missing.
+        let mut part = [0u8; 64];
+        let n = write_answer(&mut part, &[(0, 0.0), (1, 0.0)]).unwrap();
+        assert_eq!(
+            decode_host(HostFormat::XplaneRref, &o, &part[..n]),
+            Err(DecodeError::MissingRecord {
+                format: "xplane-rref",
+                index: Dataref::GNrml.index()
+            })
+        );
+        // `auto` never takes an RREF answer for a format it could subscribe to.
+        assert_eq!(recognize(&whole), None);
     }
 
     #[test]

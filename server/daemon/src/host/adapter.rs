@@ -1,14 +1,17 @@
 //! The host-adapter seam. A host protocol is one [`HostAdapter`]: it decodes one datagram
 //! into an aircraft state (SI, body axes; the protocol decoders are total and refuse
 //! non-finite or impossible values) and may ask the listener to keep a subscription alive
-//! (a request sent to the host at start and again whenever the stream stops, as X-Plane's
-//! `RREF` needs). [`adapter_for`] is the single registration point: a new protocol is its
-//! decoder in `motiond_protocol`, one arm here, and its config value.
+//! (requests sent to the host at start and again whenever the stream stops, and a
+//! cancellation sent when the listener stops, as X-Plane's `RREF` needs). [`adapter_for`] is
+//! the single registration point: a new protocol is its decoder in `motiond_protocol`, one
+//! arm here, and its config value.
 
 use std::net::SocketAddr;
 use std::time::Duration;
 
 use motiond_config::HostSection;
+use motiond_protocol::host::rref_incomplete;
+use motiond_protocol::xplane_rref::{self, RrefDecoder};
 use motiond_protocol::{
     decode_host_detect, DecodeError, HostFormat, HostOptions, HostSample, XplaneVersion,
 };
@@ -21,16 +24,19 @@ pub struct Decoded {
     pub sample: HostSample,
 }
 
-/// A request the listener sends to the host and renews.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// Requests the listener sends to the host, renews, and cancels.
+#[derive(Debug, Clone)]
 pub struct Subscription {
-    /// Where the request goes (sent from the listener's own socket, so the answers come
-    /// back to it).
+    /// Where the requests go (sent from the listener's own socket, so the answers come back
+    /// to it).
     pub to: SocketAddr,
-    /// The request datagram.
-    pub request: Vec<u8>,
-    /// Sent again when no sample was accepted for this long.
-    pub renew_after: Duration,
+    /// The request datagrams, sent one after the other each time.
+    pub requests: Vec<Vec<u8>>,
+    /// Sent once when the listener stops (may be empty).
+    pub cancel: Vec<Vec<u8>>,
+    /// The renewal policy: whether to send the requests now, given the time since the last
+    /// datagram the adapter decoded and since the requests were last sent (`None`: never).
+    pub due: fn(since_answer: Option<Duration>, since_request: Option<Duration>) -> bool,
 }
 
 /// A host protocol.
@@ -60,6 +66,55 @@ impl HostAdapter for StreamAdapter {
     }
 }
 
+/// X-Plane `RREF`: subscribes to the nine datarefs of [`xplane_rref::Dataref::ALL`] at
+/// xplane_address and accumulates the answers (an answer may carry some of them); a sample
+/// once every dataref has arrived (before that: `missing_record`).
+#[derive(Debug, Clone)]
+pub struct RrefAdapter {
+    to: SocketAddr,
+    decoder: RrefDecoder,
+    options: HostOptions,
+}
+
+impl RrefAdapter {
+    /// Subscribe at `to` (X-Plane's receive port).
+    pub fn new(to: SocketAddr, options: HostOptions) -> RrefAdapter {
+        RrefAdapter {
+            to,
+            decoder: RrefDecoder::new(),
+            options,
+        }
+    }
+}
+
+impl HostAdapter for RrefAdapter {
+    fn decode(&mut self, bytes: &[u8]) -> Result<Decoded, DecodeError> {
+        let sample = self
+            .decoder
+            .decode(bytes, &self.options)?
+            .ok_or_else(|| rref_incomplete(&self.decoder))?;
+        Ok(Decoded {
+            format: HostFormat::XplaneRref,
+            sample,
+        })
+    }
+
+    fn subscription(&self) -> Option<Subscription> {
+        Some(Subscription {
+            to: self.to,
+            requests: xplane_rref::subscribe_all(xplane_rref::DEFAULT_FREQ_HZ)
+                .iter()
+                .map(|r| r.to_vec())
+                .collect(),
+            cancel: xplane_rref::unsubscribe_all()
+                .iter()
+                .map(|r| r.to_vec())
+                .collect(),
+            due: xplane_rref::subscription_due,
+        })
+    }
+}
+
 /// The adapter of one `[[host]]` table: the single place a host format is registered.
 pub fn adapter_for(section: &HostSection) -> Box<dyn HostAdapter> {
     let options = HostOptions {
@@ -73,6 +128,7 @@ pub fn adapter_for(section: &HostSection) -> Box<dyn HostAdapter> {
         @ (HostFormat::Native | HostFormat::Fgfs | HostFormat::Xplane | HostFormat::Auto) => {
             Box::new(StreamAdapter { format, options })
         }
+        HostFormat::XplaneRref => Box::new(RrefAdapter::new(section.xplane_address, options)),
     }
 }
 
@@ -94,6 +150,49 @@ mod tests {
         assert_eq!(d.format, HostFormat::Native);
         assert_eq!(d.sample.sequence, Some(7));
         assert!(a.decode(&[0u8; 13]).is_err());
-        assert_eq!(a.subscription(), None);
+        assert!(a.subscription().is_none());
+    }
+
+    #[test]
+    fn rref_subscribes_at_xplane_address_and_accumulates_answers() {
+        use motiond_protocol::xplane_rref::{
+            decode_request, write_answer, Dataref, RrefFrame, COUNT, REQUEST_LEN,
+        };
+        let section = HostSection {
+            format: HostFormat::XplaneRref,
+            xplane_address: "127.0.0.1:49010".parse().unwrap(),
+            ..HostSection::default()
+        };
+        let mut a = adapter_for(&section);
+        let s = a.subscription().expect("RREF keeps a subscription");
+        assert_eq!(s.to.port(), 49010);
+        assert_eq!((s.requests.len(), s.cancel.len()), (COUNT, COUNT));
+        for (k, (r, c)) in s.requests.iter().zip(&s.cancel).enumerate() {
+            assert_eq!(r.len(), REQUEST_LEN);
+            let (r, c) = (decode_request(r).unwrap(), decode_request(c).unwrap());
+            assert_eq!((r.index, r.freq_hz), (k as i32, 100));
+            assert_eq!((c.index, c.freq_hz), (k as i32, 0));
+            assert_eq!(r.dataref(), Dataref::from_index(k as i32));
+        }
+        assert!((s.due)(None, None));
+        assert!(!(s.due)(Some(Duration::from_millis(10)), None));
+        // The forces in one answer, the rest in another: a sample only after both.
+        let mut fr = RrefFrame::LEVEL;
+        fr.set(Dataref::GAxil, -0.5);
+        let mut buf = [0u8; 128];
+        let pairs: Vec<(i32, f32)> = Dataref::ALL
+            .iter()
+            .map(|d| (d.index(), fr.get(*d) as f32))
+            .collect();
+        let n = write_answer(&mut buf, &pairs[..3]).unwrap();
+        let e = a.decode(&buf[..n]).unwrap_err();
+        assert_eq!(e.kind(), "missing_record");
+        let n = write_answer(&mut buf, &pairs[3..]).unwrap();
+        let d = a.decode(&buf[..n]).unwrap();
+        assert_eq!(d.format, HostFormat::XplaneRref);
+        // g_axil is aft: −0.5 g there is +0.5 g forward.
+        let f = d.sample.state.specific_force_mps2;
+        assert!((f.x - 0.5 * motiond_core::G).abs() < 1e-5, "{f:?}");
+        assert!((f.z + motiond_core::G).abs() < 1e-5, "{f:?}");
     }
 }

@@ -4,8 +4,9 @@
 //! A datagram is refused (and counted by kind) when its source is not allowed, when it does
 //! not decode, or when its sequence number says it is a duplicate or late (reordered) —
 //! newest sample wins. An accepted sample is written to the engine's latest-value slot with
-//! its arrival time; the engine holds it between frames. An adapter's subscription is sent at
-//! start and again whenever no sample was accepted for its `renew_after`.
+//! its arrival time; the engine holds it between frames. An adapter's subscription is kept
+//! alive by [`KeepAlive`]: sent at start, renewed by its policy while the adapter decodes
+//! nothing, cancelled when the listener stops.
 
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -18,7 +19,8 @@ use motiond_protocol::{SequenceEvent, SequenceTracker};
 use motiond_rt::now_ns;
 use tokio::net::UdpSocket;
 
-use super::adapter::{adapter_for, Decoded, HostAdapter, Subscription};
+use super::adapter::{adapter_for, Decoded, HostAdapter};
+use super::keepalive::KeepAlive;
 use super::stream::{Gravity, GravityJudge, RefusalLog, Source, SourceLock};
 use crate::telemetry::Telemetry;
 use motiond_protocol::HostFormat;
@@ -36,6 +38,8 @@ pub struct HostListener {
     lock: SourceLock,
     gravity: GravityJudge,
     refusals: RefusalLog,
+    /// When the adapter last decoded a datagram (from an allowed source).
+    last_answer: Option<Instant>,
 }
 
 impl HostListener {
@@ -49,6 +53,7 @@ impl HostListener {
             lock: SourceLock::new(Duration::from_millis(250)),
             gravity: GravityJudge::default(),
             refusals: RefusalLog::default(),
+            last_answer: None,
         })
     }
 
@@ -89,16 +94,17 @@ impl HostListener {
     pub async fn run(mut self, telemetry: Arc<Telemetry>, seq: Arc<AtomicU64>) {
         let mut buf = vec![0u8; MAX_DATAGRAM];
         let mut tracker = SequenceTracker::new();
-        let subscription = self.adapter.subscription();
+        let mut keep_alive = self
+            .adapter
+            .subscription()
+            .map(|s| KeepAlive::new(s, &self.socket));
         let mut renew = tokio::time::interval(RENEW_CHECK);
-        let mut last_accepted: Option<Instant> = None;
-        let mut last_request: Option<Instant> = None;
         loop {
             let received = tokio::select! {
                 r = self.socket.recv_from(&mut buf) => r,
-                _ = renew.tick(), if subscription.is_some() => {
-                    if let Some(s) = &subscription {
-                        self.keep_alive(s, last_accepted, &mut last_request).await;
+                _ = renew.tick(), if keep_alive.is_some() => {
+                    if let Some(k) = keep_alive.as_mut() {
+                        k.check(&self.socket, self.last_answer).await;
                     }
                     continue;
                 }
@@ -112,8 +118,15 @@ impl HostListener {
                 }
             };
             let arrival_ns = now_ns();
-            if let Some(d) = self.accept(&buf[..n], src, &telemetry, &mut tracker, arrival_ns) {
-                last_accepted = Some(Instant::now());
+            let answered_before = self.last_answer;
+            let accepted = self.accept(&buf[..n], src, &telemetry, &mut tracker, arrival_ns);
+            if let Some(k) = keep_alive
+                .as_mut()
+                .filter(|_| self.last_answer != answered_before)
+            {
+                k.answered();
+            }
+            if let Some(d) = accepted {
                 let count = seq.fetch_add(1, Ordering::Relaxed) + 1;
                 telemetry.rt.host.write(Some(HostInput {
                     state: d.sample.state,
@@ -142,7 +155,10 @@ impl HostListener {
             return None;
         }
         let decoded = match self.adapter.decode(bytes) {
-            Ok(d) => d,
+            Ok(d) => {
+                self.last_answer = Some(Instant::now());
+                d
+            }
             Err(e) => {
                 self.refuse(telemetry, e.kind(), src, || e.to_string());
                 return None;
@@ -164,7 +180,8 @@ impl HostListener {
             }
         }
         // The gravity sign, judged on the stream (issue 14 item 7).
-        if self.section.gravity_check && decoded.format == HostFormat::Fgfs {
+        let judged = matches!(decoded.format, HostFormat::Fgfs | HostFormat::XplaneRref);
+        if self.section.gravity_check && judged {
             let s = &decoded.sample.state;
             let attitude = s.attitude_rad.map(|a| (a.x, a.y));
             match self
@@ -208,21 +225,5 @@ impl HostListener {
         }
         counters.accept(decoded.format);
         Some(decoded)
-    }
-
-    /// Send the subscription request at start and whenever the stream has stopped.
-    async fn keep_alive(
-        &self,
-        s: &Subscription,
-        last_accepted: Option<Instant>,
-        last_request: &mut Option<Instant>,
-    ) {
-        let stale = |t: Option<Instant>| t.is_none_or(|t| t.elapsed() >= s.renew_after);
-        if stale(last_accepted) && stale(*last_request) {
-            if let Err(e) = self.socket.send_to(&s.request, s.to).await {
-                tracing::debug!(to = %s.to, error = %e, "host subscription not sent");
-            }
-            *last_request = Some(Instant::now());
-        }
     }
 }

@@ -3,10 +3,12 @@
 //! - [`adapter`]: the [`HostAdapter`] trait (decode a datagram; optionally keep a
 //!   subscription alive) and [`adapter_for`], the one place a format is registered;
 //! - [`listener`]: one UDP listener per `[[host]]` table around its adapter;
+//! - [`keepalive`]: an adapter's subscription sent, renewed and cancelled (X-Plane `RREF`);
 //! - [`stream`]: one source per listener, the gravity check judged on the stream, refusals
 //!   logged.
 
 pub mod adapter;
+pub mod keepalive;
 pub mod listener;
 pub mod stream;
 

@@ -1,5 +1,6 @@
-//! `motiond send --input FLIGHT.csv --to HOST:PORT --format native|fgfs|xplane`: a host
-//! simulation stand-in that streams a recorded flight as that simulation would.
+//! `motiond send --input FLIGHT.csv --to HOST:PORT --format native|fgfs|xplane` (or
+//! `--format xplane-rref [--listen HOST:PORT]`): a host simulation stand-in that streams a
+//! recorded flight as that simulation would.
 //!
 //! - `native`: motiond's host packet with sequence, host time, forces (at the pilot for the
 //!   bundled flight), rates, rate derivatives and attitude.
@@ -8,6 +9,9 @@
 //! - `xplane`: X-Plane `DATA` rows 4 (g loads), 16 (angular velocities; `--xplane-version`
 //!   11: Q, P, R rad/s, 12: P, Q, R deg/s) and 17 (attitude, deg). X-Plane reports forces at the
 //!   c.g.; the recorded values are sent as they are.
+//! - `xplane-rref`: a fake X-Plane ([`rref`]): it waits on `--listen` for `RREF` subscriptions
+//!   (from `motiond run` with `format = "xplane-rref"`) and answers each subscriber at the
+//!   rate it asked for; `--to` is not used.
 //!
 //! Without `--rate` every recorded sample is sent at its own time (divided by `--speed`); with
 //! it, packets go out at that rate carrying the latest sample (sample and hold).
@@ -24,7 +28,10 @@ use motiond_protocol::native::{self, HostPacket};
 use motiond_protocol::xplane::{self, XplaneFrame};
 use motiond_protocol::{HostFormat, XplaneVersion};
 
+use motiond_protocol::xplane_rref::{self, RrefFrame};
 use motiond_tools::flight::Flight;
+
+mod rref;
 
 /// A wire format `motiond send` can produce: the protocol's [`HostFormat`] (the one
 /// definition) minus `auto`, which is a listener setting, not a format.
@@ -37,6 +44,7 @@ impl clap::ValueEnum for Format {
             Format(HostFormat::Native),
             Format(HostFormat::Fgfs),
             Format(HostFormat::Xplane),
+            Format(HostFormat::XplaneRref),
         ]
     }
 
@@ -45,6 +53,9 @@ impl clap::ValueEnum for Format {
             HostFormat::Native => "motiond's native host packet (120 bytes)",
             HostFormat::Fgfs => "FlightGear / JSBSim FGNetFDM v24 (408 bytes)",
             HostFormat::Xplane => "X-Plane UDP DATA rows 4, 16, 17",
+            HostFormat::XplaneRref => {
+                "a fake X-Plane: answers RREF subscriptions received on --listen"
+            }
             HostFormat::Auto => return None,
         };
         Some(clap::builder::PossibleValue::new(self.0.name()).help(help))
@@ -57,9 +68,14 @@ pub struct Args {
     /// Flight CSV (columns of data/jsbsim-737-doublets.csv) [default: the bundled sample flight].
     #[arg(long)]
     pub input: Option<PathBuf>,
-    /// Destination, e.g. 127.0.0.1:47100 (native) or 127.0.0.1:47101 (fgfs).
+    /// Destination, e.g. 127.0.0.1:47100 (native) or 127.0.0.1:47101 (fgfs); required except
+    /// with --format xplane-rref.
     #[arg(long)]
-    pub to: SocketAddr,
+    pub to: Option<SocketAddr>,
+    /// With --format xplane-rref: where the fake X-Plane receives subscriptions (X-Plane's
+    /// receive port; the daemon's host.xplane_address).
+    #[arg(long, default_value = "127.0.0.1:49000")]
+    pub listen: SocketAddr,
     /// Packet format.
     #[arg(long, value_enum, default_value_t = Format(HostFormat::Native))]
     pub format: Format,
@@ -109,6 +125,9 @@ impl Encoder {
             }
             HostFormat::Fgfs => &fgfs::encode_v24(&FgfsFrame::from_state(state, FgfsVersion::V24)),
             HostFormat::Xplane => &xplane::encode(&XplaneFrame::from_state(state, self.xplane)),
+            // What X-Plane answers motiond's own subscription (the fake X-Plane answers with
+            // each client's indices instead).
+            HostFormat::XplaneRref => &xplane_rref::encode_answer(&RrefFrame::from_state(state)),
             HostFormat::Auto => &[],
         };
         let n = bytes.len().min(buf.len());
@@ -139,17 +158,26 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if flight.t.is_empty() || flight.states.len() != flight.t.len() {
         anyhow::bail!("the flight has no samples");
     }
-    let socket = UdpSocket::bind(if args.to.is_ipv4() {
-        "0.0.0.0:0"
-    } else {
-        "[::]:0"
-    })
-    .context("binding the sending socket")?;
-    let stats = stream(&flight, &socket, &args, Encoder::new(args.format, xplane))?;
+    if args.format.0 == HostFormat::XplaneRref {
+        rref::serve(&flight, &args)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    let to = args
+        .to
+        .with_context(|| format!("--to is required with --format {}", args.format.0))?;
+    let socket = UdpSocket::bind(if to.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" })
+        .context("binding the sending socket")?;
+    let stats = stream(
+        &flight,
+        &socket,
+        to,
+        &args,
+        Encoder::new(args.format, xplane),
+    )?;
     if !args.quiet {
         eprintln!(
             "send: {} packets to {} ({:?}), {:.1} s of flight in {:.1} s",
-            stats.packets, args.to, args.format.0, stats.flight_s, stats.wall_s
+            stats.packets, to, args.format.0, stats.flight_s, stats.wall_s
         );
     }
     Ok(ExitCode::SUCCESS)
@@ -166,6 +194,7 @@ struct StreamStats {
 fn lead_in(
     flight: &Flight,
     socket: &UdpSocket,
+    to: SocketAddr,
     args: &Args,
     encoder: &Encoder,
     buf: &mut [u8],
@@ -186,7 +215,7 @@ fn lead_in(
             }
             let t = flight.t[0] - (args.lead_in - due);
             let n = encoder.encode(sequence, t, &flight.states[0], buf);
-            let _ = socket.send_to(&buf[..n], args.to);
+            let _ = socket.send_to(&buf[..n], to);
             sequence = sequence.wrapping_add(1);
             k += 1;
         }
@@ -273,11 +302,12 @@ impl<'a> Laps<'a> {
 fn stream(
     flight: &Flight,
     socket: &UdpSocket,
+    to: SocketAddr,
     args: &Args,
     encoder: Encoder,
 ) -> anyhow::Result<StreamStats> {
     let mut buf = [0u8; 1024];
-    let mut sequence = lead_in(flight, socket, args, &encoder, &mut buf);
+    let mut sequence = lead_in(flight, socket, to, args, &encoder, &mut buf);
     let start = Instant::now();
     let mut laps = Laps::new(flight, args, start);
     let mut next_progress = 5.0;
@@ -297,7 +327,7 @@ fn stream(
         let t_flight = flight.t[0] + offset + laps.laps as f64 * laps.lap_s;
         let n = encoder.encode(sequence, t_flight, &flight.states[index], &mut buf);
         // A host simulation keeps sending when nobody listens; so does this.
-        let _ = socket.send_to(&buf[..n], args.to);
+        let _ = socket.send_to(&buf[..n], to);
         sequence = sequence.wrapping_add(1);
         flight_s = offset + laps.laps as f64 * laps.lap_s;
         if !args.quiet && wall >= next_progress {
