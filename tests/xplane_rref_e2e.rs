@@ -373,3 +373,27 @@ fn the_subscription_is_renewed_when_the_stream_stops_and_restarts() {
     std::thread::sleep(Duration::from_millis(100));
     assert_eq!(fake.count(true), n);
 }
+
+#[test]
+fn send_needs_to_except_as_the_fake_xplane() {
+    let o = Command::new(BIN)
+        .args(["send", "--format", "fgfs", "--quiet"])
+        .output()
+        .expect("run motiond send");
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--to is required with --format fgfs"), "{err}");
+    // As the fake X-Plane it listens instead, and ends at --duration with its counts.
+    let o = Command::new(BIN)
+        .args(["send", "--format", "xplane-rref", "--duration", "0.3"])
+        .arg("--listen")
+        .arg(format!("127.0.0.1:{}", free_udp()))
+        .output()
+        .expect("run motiond send");
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("0 answers to 0 clients; requests: 0 subscribe, 0 unsubscribe"),
+        "{err}"
+    );
+}

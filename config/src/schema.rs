@@ -213,7 +213,7 @@ impl PipelineSection {
 }
 
 /// Wire format of a host listener: the protocol's one definition (serde: `"native"`,
-/// `"fgfs"`, `"xplane"`, `"auto"`).
+/// `"fgfs"`, `"xplane"`, `"xplane-rref"`, `"auto"`).
 pub use motiond_protocol::HostFormat;
 
 /// One `[[host]]` table: a UDP listener for host-simulation packets.

@@ -65,7 +65,11 @@
 //!   contract") fitted `xacc = −g_axil·g`, `yacc = +g_side·g`, `zacc = −g_nrml·g` (FRD
 //!   accelerometer) against finite-differenced X-Plane 11 and 12 velocities in three captures
 //!   (fixed-wing, helicopter, VTOL); PX4's `SimulatorXPlane.cpp` `handle_rref` uses the same
-//!   signs. `tests/xplane_rref.rs` pins them.
+//!   signs. Three more users agree: INAV's X-Plane SITL (`src/main/target/SITL/sim/xplane.c`,
+//!   an RREF client: accelerometer x forward = −g_axil, z up = +g_nrml), MatrixPilot's
+//!   HILSIM plugin (UDB axes, gravity − acceleration: y forward = +g_axil, x left =
+//!   +g_side, z down = +g_nrml) and the Mdx motion-platform telemetry ("axil = surge = x
+//!   (invert)", ROS axes). `tests/xplane_rref.rs` pins them.
 //! - **Rates.** `Prad/Qrad/Rrad` ("the roll/pitch/yaw rotation rates (relative to the
 //!   flight)", rad/s) rather than `P/Q/R` (the same in deg/s): no conversion, and PX4's bridge
 //!   feeds them to its gyro unchanged.
