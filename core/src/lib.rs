@@ -19,9 +19,15 @@
 //! | inverse actuator extension transformation (Newton–Raphson) | [`kinematics`] |
 //! | predicted position limits (Appendix A) and exact reach (Tables II–IV) | [`limits`] |
 //! | the base's joints, stroke and neutral point | [`geometry`] |
+//! | the whole washout tick (Figure 4, braking, lead, feasibility, felt cue) | [`pipeline`] |
+//!
+//! The washout algorithm sits behind one interface, [`cueing::Cueing`] (step, reset, hold,
+//! parameters, diagnostics): the Langley washout ([`pipeline::MotionPipeline`]) is its first
+//! implementation, and a second algorithm is one new module (see [`cueing`]).
 
 pub mod aircraft;
 pub mod centroid;
+pub mod cueing;
 pub mod derivative;
 pub mod geometry;
 pub mod kinematics;

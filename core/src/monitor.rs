@@ -113,9 +113,16 @@ impl PoseMonitor {
                 ],
             ),
         };
-        self.seen = self.seen.saturating_add(1).min(2);
-        self.prev = [*pose, p1];
+        self.record(pose);
         felt_cue([pose.psi, pose.theta, pose.phi], euler_rates, accel)
+    }
+
+    /// Take the commanded `pose` of this step into the history without computing its cue
+    /// (the caller has it already): the next steps difference against it.
+    #[inline]
+    pub fn record(&mut self, pose: &crate::pose::Pose) {
+        self.seen = self.seen.saturating_add(1).min(2);
+        self.prev = [*pose, self.prev[0]];
     }
 }
 

@@ -161,7 +161,8 @@ pub struct PipelineOutput {
     pub flags: Flags,
 }
 
-/// The washout pipeline at a fixed rate.
+/// The washout pipeline at a fixed rate: the Langley washout, the first implementation of the
+/// cueing seam ([`crate::cueing::Cueing`], in [`crate::cueing::langley`]).
 #[derive(Debug, Clone)]
 pub struct MotionPipeline {
     geometry: Geometry,

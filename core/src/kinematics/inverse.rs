@@ -377,6 +377,17 @@ impl InverseTracker {
         }
     }
 
+    /// Take `pose` as this tick's solution without solving (the caller knows the lengths are
+    /// its own, e.g. a command that is exactly the target's): the next solve extrapolates
+    /// from it and may still reuse the carried factorization (it ages by one tick).
+    pub fn accept(&mut self, pose: Pose) {
+        let (now, last) = (pose.to_array(), self.last.to_array());
+        self.previous_change = self.change;
+        self.change = Some(std::array::from_fn(|k| now[k] - last[k]));
+        self.last = pose;
+        self.age = self.age.saturating_add(1);
+    }
+
     /// Start again from `pose`, without extrapolation or a carried factorization.
     pub fn reset(&mut self, pose: Pose) {
         self.last = pose;

@@ -1,95 +1,37 @@
-//! The washout stage as the engine sees it: aircraft state in, the washout's output (cue
-//! pose around neutral, felt cue, diagnostics) out.
+//! The cueing algorithm the engine runs: the selection point of the cueing seam.
 //!
-//! A thin adapter over [`motiond_core::pipeline::MotionPipeline`] (centroid transformation,
-//! every Figure 4 block, braking with Appendix A's predicted limits, lead, length guard, felt
-//! cue), so that the rest of the engine depends on four calls only: `new`, `step`,
-//! `reset`, `set_hold` (+ `set_params`).
+//! The seam itself is core's [`Cueing`] trait (step, reset, hold, parameters, diagnostics,
+//! rate, geometry, leg envelope; see [`motiond_core::cueing`]). The engine is generic over
+//! it (`Engine<C: Cueing = LangleyWashout>`, static dispatch: no box, no allocation per
+//! tick); [`crate::Engine::new`] runs [`DefaultCueing`] built by [`from_params`] from the
+//! settings, [`crate::Engine::with_cueing`] any other algorithm.
+//!
+//! # Adding a cueing algorithm
+//! One new module implementing [`Cueing`] (its parameters, their typed error, its output
+//! implementing [`CueOutput`]), then `Engine::with_cueing(params, algorithm)`; the supervisor,
+//! fade, limiter, monitoring and control path are the same (`set-params` carries the
+//! algorithm's own parameters: `ControlRequest<C::Params>`). The test module `tilt_only`
+//! here is such a second algorithm, flown by the real engine through engage, flight and
+//! park. Choosing it from the configuration would add one match here.
 
-use motiond_core::centroid::CentroidOffsets;
-use motiond_core::limits::LegEnvelope;
-use motiond_core::pipeline::{MotionPipeline, PipelineOutput};
-use motiond_core::washout::{ParamsError, WashoutParams};
-use motiond_core::{AircraftState, Geometry};
+pub use motiond_core::cueing::{CueFlags, CueOutput, Cueing, LangleyWashout};
+use motiond_core::washout::ParamsError;
 
-/// The washout stage.
-#[derive(Debug, Clone)]
-pub struct Cueing {
-    inner: MotionPipeline,
-}
+use crate::params::EngineParams;
 
-impl Cueing {
-    /// The stage at `rate_hz` for `geometry` with the washout `params`.
-    pub fn new(
-        geometry: &Geometry,
-        params: &WashoutParams,
-        offsets: &CentroidOffsets,
-        rate_hz: f64,
-    ) -> Result<Cueing, ParamsError> {
-        Ok(Cueing {
-            inner: MotionPipeline::new(geometry.clone(), *params, *offsets, rate_hz)?,
-        })
-    }
+/// The algorithm [`crate::Engine::new`] runs: the Langley washout of the seed.
+pub type DefaultCueing = LangleyWashout;
 
-    /// The leg envelope the washout's feasibility stage holds (the output limiter's).
-    pub fn set_leg_envelope(&mut self, legs: LegEnvelope) {
-        let mut limits = *self.inner.feasibility_limits();
-        limits.legs = legs;
-        self.inner.set_feasibility_limits(limits);
-    }
-
-    /// Back to the initial state (neutral, filters at rest).
-    pub fn reset(&mut self) {
-        self.inner.reset();
-    }
-
-    /// The seed's hold (trim) mode.
-    pub fn set_hold(&mut self, hold: bool) {
-        if self.inner.hold() != hold {
-            self.inner.set_hold(hold);
-        }
-    }
-
-    /// New parameters, keeping the state; nothing changes on an error.
-    pub fn set_params(&mut self, params: WashoutParams) -> Result<(), ParamsError> {
-        self.inner.set_params(params)
-    }
-
-    /// One tick: the cab pose around neutral (`pose`) and everything the washout computed
-    /// on the way (read by offline runs through [`crate::engine::TickProbe`]).
-    pub fn step(&mut self, s: &AircraftState) -> PipelineOutput {
-        self.inner.step(s)
-    }
+/// The default algorithm for `params`: the Langley washout of `params.washout` with the
+/// centroid offsets, on the engine's base and at its rate.
+pub fn from_params(params: &EngineParams) -> Result<DefaultCueing, ParamsError> {
+    LangleyWashout::new(
+        params.geometry.clone(),
+        params.washout,
+        params.offsets,
+        params.rate_hz,
+    )
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn level_flight_stays_at_neutral_and_a_surge_tilts_the_cab() {
-        let g = Geometry::langley_default();
-        let mut c = Cueing::new(
-            &g,
-            &WashoutParams::table_v(),
-            &CentroidOffsets::default(),
-            500.0,
-        )
-        .unwrap();
-        for _ in 0..500 {
-            let out = c.step(&AircraftState::level());
-            assert!(out.pose.to_array().iter().all(|v| v.abs() < 1e-9));
-            assert!((out.felt.specific_force_mps2[2] + motiond_core::G).abs() < 1e-9);
-        }
-        let mut s = AircraftState::level();
-        s.specific_force_mps2.x = 0.15 * motiond_core::G;
-        for _ in 0..5000 {
-            c.step(&s);
-        }
-        // A sustained forward specific force is carried by pitch tilt (nose up).
-        let th = c.step(&s).pose.theta;
-        assert!(th > 0.05, "{th}");
-        c.reset();
-        assert!(c.step(&AircraftState::level()).pose.theta.abs() < 1e-9);
-    }
-}
+mod tilt_only;

@@ -14,14 +14,22 @@
 //! 4. [`Engine::command`]: the supervisor's target pose → six lengths (eq. A1) → the limiter
 //!    → the command;
 //! 5. [`Engine::feel`]: the pose of the command sent and the cue it gives the pilot.
+//!
+//! The washout is any [`Cueing`] algorithm (`Engine<C>`, static dispatch: the tick is
+//! monomorphised, nothing is boxed); [`Engine::new`] builds the default one, the Langley
+//! washout ([`crate::cueing`] is the selection), [`Engine::with_cueing`] any other.
+//!
+//! Lengths and felt cue once per tick: when the target is the washout's pose, its lengths
+//! are the washout's; when the limiter passes the target's lengths, the commanded pose is
+//! the target, and its felt cue is the washout's when the commanded poses of this and the
+//! two ticks before were the washout's (otherwise the cue of the target, differenced). Only
+//! a command the limiter changed is solved back to a pose (Newton–Raphson).
 
+use motiond_core::cueing::{CueOutput, Cueing, LangleyWashout};
 use motiond_core::kinematics::{self, InverseTracker, NewtonOptions};
 use motiond_core::monitor::{FeltCue, PoseMonitor};
-use motiond_core::pipeline::PipelineOutput;
-use motiond_core::washout::WashoutParams;
 use motiond_core::{AircraftState, Pose, G};
 
-use crate::cueing::Cueing;
 use crate::messages::{
     Ack, AckError, ControlMsg, ControlRequest, DriverCommand, FeedbackInput, HostInput,
     LoopSummary, RecordRow, Snapshot, ACK_RING,
@@ -56,24 +64,38 @@ pub struct TickInput {
     pub overrun_streak: u64,
 }
 
-/// What an offline run may watch inside a tick: the whole washout output of the ticks that
-/// ran the washout (`motiond replay` writes its rows from it). The daemon watches nothing
+/// What an offline run may watch inside a tick: the whole output `O` of the cueing
+/// algorithm ([`Cueing::Output`], its diagnostics included) of the ticks that ran it
+/// (`motiond replay` writes its rows from the Langley washout's). The daemon watches nothing
 /// (`()`), and the call compiles away.
-pub trait TickProbe {
+pub trait TickProbe<O> {
     /// The washout ran this tick and gave `out`.
-    fn washout(&mut self, out: &PipelineOutput);
+    fn washout(&mut self, out: &O);
 }
 
-impl TickProbe for () {
+impl<O> TickProbe<O> for () {
     #[inline]
-    fn washout(&mut self, _out: &PipelineOutput) {}
+    fn washout(&mut self, _out: &O) {}
 }
 
-impl<F: FnMut(&PipelineOutput)> TickProbe for F {
+impl<O, F: FnMut(&O)> TickProbe<O> for F {
     #[inline]
-    fn washout(&mut self, out: &PipelineOutput) {
+    fn washout(&mut self, out: &O) {
         self(out)
     }
+}
+
+/// A limited command within this of its target on every leg (m) is the target's: the
+/// limiter's arithmetic (`l + Δl/dt·dt`) rounds, it does not limit. At 500 Hz a pose this far
+/// off would change the differenced felt cue by less than 1e-6 m/s².
+pub const PASSED_TOLERANCE_M: f64 = 1e-13;
+
+/// The part of the washout's output of this tick that phases 4 and 5 reuse.
+#[derive(Debug, Clone, Copy)]
+struct CueSample {
+    pose: Pose,
+    lengths_m: Option<[f64; 6]>,
+    felt: FeltCue,
 }
 
 /// What phase 1 found in the feedback, for the fault checks of phase 2.
@@ -85,12 +107,17 @@ struct Monitored {
     non_finite: Option<NonFiniteSource>,
 }
 
-/// The engine's per-tick state.
+/// The engine's per-tick state, over the cueing algorithm `C` (the Langley washout unless
+/// built with [`Engine::with_cueing`]).
 #[derive(Clone)]
-pub struct Engine {
+pub struct Engine<C = LangleyWashout> {
     params: EngineParams,
     dt_ns: u64,
-    cueing: Cueing,
+    cueing: C,
+    /// The washout's output of this tick, if it ran.
+    cue_sample: Option<CueSample>,
+    /// Consecutive ticks whose commanded pose was the washout's own (reset with it).
+    cue_run: u8,
     supervisor: Supervisor,
     limiter: Limiter,
     fade: CueFade,
@@ -137,22 +164,35 @@ struct ParamsBlend {
     start_tick: u64,
 }
 
-impl Engine {
-    /// An engine at rest on the park pose.
+impl Engine<LangleyWashout> {
+    /// An engine at rest on the park pose, running the default cueing algorithm (the Langley
+    /// washout of `params.washout`, see [`crate::cueing`]).
     pub fn new(params: EngineParams) -> Result<Engine, EngineError> {
+        let cueing = crate::cueing::from_params(&params)?;
+        Engine::with_cueing(params, cueing)
+    }
+}
+
+impl<C: Cueing> Engine<C> {
+    /// An engine at rest on the park pose, running `cueing` (at rest too). Fails if the
+    /// limiter's settings are not usable, or if `cueing` runs at another rate or for another
+    /// base than `params`.
+    pub fn with_cueing(params: EngineParams, mut cueing: C) -> Result<Engine<C>, EngineError> {
         let lim = params.limiter();
         // `is_valid` already requires a finite, positive step, i.e. a usable rate.
         if !lim.is_valid() {
             return Err(EngineError::Limiter(lim));
         }
-        let mut cueing = Cueing::new(
-            &params.geometry,
-            &params.washout,
-            &params.offsets,
-            params.rate_hz,
-        )?;
-        // The washout's feasibility stage holds the limiter's own envelope, so on the same
-        // step the limiter below has nothing left to change.
+        if cueing.rate_hz() != params.rate_hz {
+            return Err(EngineError::CueingMismatch("rate"));
+        }
+        if *cueing.geometry() != params.geometry {
+            return Err(EngineError::CueingMismatch("geometry"));
+        }
+        cueing.reset();
+        // The washout holds the limiter's own envelope (the Langley washout in its
+        // feasibility stage), so on the same step the limiter below has nothing left to
+        // change.
         cueing.set_leg_envelope(lim);
         let sup = params.supervisor();
         let park = sup.park_pose;
@@ -167,6 +207,8 @@ impl Engine {
         Ok(Engine {
             dt_ns: (1e9 / params.rate_hz) as u64,
             cueing,
+            cue_sample: None,
+            cue_run: 0,
             supervisor: Supervisor::new(sup),
             limiter: Limiter::new(lim, park_lengths),
             fade: CueFade::new(fade_ticks),
@@ -183,9 +225,18 @@ impl Engine {
             lengths_cmd: park_lengths,
             felt_monitor: PoseMonitor::new(1.0 / params.rate_hz, Pose::NEUTRAL),
             meas_tracker: InverseTracker::new(park, newton),
-            // 1 nm: the felt cue second-differences this pose (1e-7 m would be 0.025 m/s² of
-            // noise at 500 Hz).
-            cmd_tracker: InverseTracker::new(park, NewtonOptions::default()),
+            // 1e-13 m: the felt cue second-differences this pose, next to targets taken as
+            // they are (1 nm would be 1e-3 m/s² of noise at 500 Hz, 1e-7 m 0.1 m/s²); it is
+            // solved only for the commands the limiter changed (by rounding at the edge of
+            // the envelope, often: warm-started, 1–3 chord steps).
+            cmd_tracker: InverseTracker::new(
+                park,
+                NewtonOptions {
+                    tolerance_m: 1e-13,
+                    max_iterations: 20,
+                    ..NewtonOptions::default()
+                },
+            ),
             felt: FeltCue::default(),
             pose_sent: park,
             input: None,
@@ -203,9 +254,15 @@ impl Engine {
         })
     }
 
-    /// The settings.
+    /// The settings the engine was built with (the washout's parameters in use:
+    /// [`Engine::cueing`]`.params()`).
     pub fn params(&self) -> &EngineParams {
         &self.params
+    }
+
+    /// The cueing algorithm.
+    pub fn cueing(&self) -> &C {
+        &self.cueing
     }
 
     /// The supervisor (state, fault, transitions).
@@ -253,7 +310,7 @@ impl Engine {
 
     /// Handle one control request (between ticks); the acknowledgement is also published in
     /// the snapshot.
-    pub fn handle(&mut self, msg: ControlMsg) -> Ack {
+    pub fn handle(&mut self, msg: ControlMsg<C::Params>) -> Ack {
         let result = match msg.request {
             ControlRequest::Command(Command::ResetFault)
                 if self.supervisor.state() == State::Fault && !self.fault_cleared() =>
@@ -272,7 +329,7 @@ impl Engine {
         ack
     }
 
-    fn set_params(&mut self, p: WashoutParams) -> Result<(), AckError> {
+    fn set_params(&mut self, p: C::Params) -> Result<(), AckError> {
         let state = self.supervisor.state();
         if !matches!(state, State::Parked | State::Hold) {
             return Err(AckError::ParamsNotNow(state));
@@ -284,7 +341,6 @@ impl Engine {
                 start_tick: self.last_tick,
             });
         }
-        self.params.washout = p;
         Ok(())
     }
 
@@ -294,7 +350,11 @@ impl Engine {
     }
 
     /// One tick, showing `probe` what happens inside it.
-    pub fn tick_probed<P: TickProbe>(&mut self, inp: &TickInput, probe: &mut P) -> TickOutput {
+    pub fn tick_probed<P: TickProbe<C::Output>>(
+        &mut self,
+        inp: &TickInput,
+        probe: &mut P,
+    ) -> TickOutput {
         let elapsed = self.elapsed_ticks(inp);
         self.last_tick = inp.tick;
         self.overrun_streak = inp.overrun_streak;
@@ -302,8 +362,8 @@ impl Engine {
         let monitored = self.monitor(inp);
         self.check(inp, &monitored);
         let new_host_arrival_ns = self.cue(inp, probe);
-        let (cmd, target) = self.command(inp.tick, elapsed);
-        let commanded_pose = self.feel(&cmd, target);
+        let (cmd, target, passed) = self.command(inp.tick, elapsed);
+        let commanded_pose = self.feel(&cmd, target, passed);
         let state = self.supervisor.state();
         TickOutput {
             command: DriverCommand {
@@ -416,8 +476,9 @@ impl Engine {
 
     /// Phase 3: the cue pose around neutral; returns the arrival time of a host sample used
     /// for the first time.
-    fn cue<P: TickProbe>(&mut self, inp: &TickInput, probe: &mut P) -> Option<u64> {
+    fn cue<P: TickProbe<C::Output>>(&mut self, inp: &TickInput, probe: &mut P) -> Option<u64> {
         let mut new_host_arrival_ns = None;
+        self.cue_sample = None;
         self.host_age_ms = inp
             .host
             .map(|h| inp.now_ns.saturating_sub(h.arrival_ns) as f64 / 1e6);
@@ -435,7 +496,7 @@ impl Engine {
             self.washout(inp.tick, hold, probe)
         } else {
             self.fade.reset();
-            self.cueing.reset();
+            self.reset_cueing();
             self.params_blend = None;
             Pose::NEUTRAL
         };
@@ -443,12 +504,14 @@ impl Engine {
     }
 
     /// The washout's pose of this tick, faded by the host-loss watchdog (engaged or hold).
-    fn washout<P: TickProbe>(&mut self, tick: u64, hold: bool, probe: &mut P) -> Pose {
-        self.cueing.set_hold(hold);
+    fn washout<P: TickProbe<C::Output>>(&mut self, tick: u64, hold: bool, probe: &mut P) -> Pose {
+        if self.cueing.hold() != hold {
+            self.cueing.set_hold(hold);
+        }
         let (out, gain) = match (self.host_live, self.input) {
             (true, Some(state)) => (self.cueing.step(&state), self.fade.step(true)),
             _ if self.fade.is_zero() => {
-                self.cueing.reset();
+                self.reset_cueing();
                 return self.blend_params(tick, Pose::NEUTRAL);
             }
             _ => (
@@ -457,20 +520,40 @@ impl Engine {
             ),
         };
         probe.washout(&out);
-        let felt = &out.felt.specific_force_mps2;
-        if !out.pose.is_finite() || !felt.iter().all(|v| v.is_finite()) {
+        let (cue_pose, felt) = (*out.pose(), *out.felt());
+        if !cue_pose.is_finite() || !felt.specific_force_mps2.iter().all(|v| v.is_finite()) {
             self.supervisor
                 .raise(tick, FaultCause::NonFinite(NonFiniteSource::Cue));
         }
-        let pose = scale_pose(&out.pose, gain);
+        self.cue_sample = Some(CueSample {
+            pose: cue_pose,
+            lengths_m: out.lengths_m().copied(),
+            felt,
+        });
+        let pose = scale_pose(&cue_pose, gain);
         self.blend_params(tick, pose)
     }
 
-    /// Phase 4: target → lengths → limiter (over the `elapsed` grid ticks since the last
-    /// command); returns the command and the target pose.
-    fn command(&mut self, tick: u64, elapsed: u64) -> ([f64; 6], Pose) {
+    /// The washout back to rest; the felt cue's history is no longer its own.
+    fn reset_cueing(&mut self) {
+        self.cueing.reset();
+        self.cue_run = 0;
+    }
+
+    /// Phase 4: target → lengths (the washout's own when the target is its pose) → limiter
+    /// (over the `elapsed` grid ticks since the last command); returns the command, the
+    /// target pose and whether the limiter passed the target's lengths (to
+    /// [`PASSED_TOLERANCE_M`]).
+    fn command(&mut self, tick: u64, elapsed: u64) -> ([f64; 6], Pose, bool) {
         let mut target = self.supervisor.target(tick, &self.cue_pose);
-        let mut lengths = kinematics::lengths(&self.params.geometry, &target);
+        let mut lengths = match self.cue_sample {
+            Some(CueSample {
+                pose,
+                lengths_m: Some(l),
+                ..
+            }) if pose == target => l,
+            _ => kinematics::lengths(&self.params.geometry, &target),
+        };
         if !target.is_finite() || !lengths.iter().all(|l| l.is_finite()) {
             self.supervisor
                 .raise(tick, FaultCause::NonFinite(NonFiniteSource::Target));
@@ -483,27 +566,55 @@ impl Engine {
         }
         let (cmd, report) = self.limiter.step_over(&lengths, elapsed);
         self.limited_ticks += u64::from(report.limited_legs > 0);
+        // NaN targets fail the comparison: never passed.
+        let passed = cmd
+            .iter()
+            .zip(lengths.iter())
+            .all(|(c, l)| (c - l).abs() <= PASSED_TOLERANCE_M);
         self.pose_cmd = target;
         self.lengths_cmd = cmd;
         let settled = self.settled();
         self.supervisor.settled(tick, settled);
-        (cmd, target)
+        (cmd, target, passed)
     }
 
     /// Phase 5: what the pilot feels from what is commanded, whatever the state (engage and
-    /// park ramps, host-loss fades), not only what the washout meant: the pose of the limited
-    /// command (inverse transform, warm-started at the target), differenced.
-    fn feel(&mut self, cmd: &[f64; 6], target: Pose) -> Pose {
-        let commanded_pose = match self.cmd_tracker.step(&self.params.geometry, cmd) {
-            Ok(s) => s.pose,
-            Err(_) => {
-                self.cmd_tracker.reset(target);
-                target
-            }
+    /// park ramps, host-loss fades), not only what the washout meant. The commanded pose is
+    /// the target when the limiter `passed` its lengths, else the limited command solved
+    /// back (inverse transform, warm-started on the previous commanded poses). Its cue is the
+    /// washout's when the washout commanded the same poses ([`Cueing`]'s contract), else the
+    /// commanded poses differenced.
+    fn feel(&mut self, cmd: &[f64; 6], target: Pose, passed: bool) -> Pose {
+        if !passed {
+            self.cue_run = 0;
+            let commanded_pose = match self.cmd_tracker.step(&self.params.geometry, cmd) {
+                Ok(s) => s.pose,
+                Err(_) => {
+                    self.cmd_tracker.reset(target);
+                    target
+                }
+            };
+            self.felt = self.felt_monitor.step(&commanded_pose);
+            self.pose_sent = commanded_pose;
+            return commanded_pose;
+        }
+        // The next limited command is solved from here.
+        self.cmd_tracker.accept(target);
+        let own = self.cue_sample.filter(|c| c.pose == target);
+        self.cue_run = match own {
+            Some(_) => self.cue_run.saturating_add(1),
+            None => 0,
         };
-        self.felt = self.felt_monitor.step(&commanded_pose);
-        self.pose_sent = commanded_pose;
-        commanded_pose
+        self.felt = match own {
+            // This tick's pose and the two before are the washout's: so is the cue.
+            Some(c) if self.cue_run >= 3 => {
+                self.felt_monitor.record(&target);
+                c.felt
+            }
+            _ => self.felt_monitor.step(&target),
+        };
+        self.pose_sent = target;
+        target
     }
 
     /// Whether the limiter has caught up with the target and is at rest.
@@ -519,6 +630,8 @@ impl Engine {
     /// A stop tick: every leg decelerates to rest where it is (the safe stop).
     pub fn stop_tick(&mut self, tick: u64) -> DriverCommand {
         self.last_tick = tick;
+        // The felt cue's history misses this command.
+        self.cue_run = 0;
         let (cmd, _) = self.limiter.step_stop();
         self.lengths_cmd = cmd;
         DriverCommand {
@@ -551,7 +664,7 @@ impl Engine {
         send_failures: u64,
         record_dropped: u64,
         beat_ns: u64,
-    ) -> Snapshot {
+    ) -> Snapshot<C::Params> {
         Snapshot {
             tick: self.last_tick,
             rate_hz: self.params.rate_hz,
@@ -578,7 +691,7 @@ impl Engine {
             send_failures,
             record_dropped,
             acks: self.acks,
-            params: self.params.washout,
+            params: *self.cueing.params(),
             beat_ns,
         }
     }
@@ -592,6 +705,7 @@ fn scale_pose(p: &Pose, gain: f64) -> Pose {
 pub(crate) mod tests {
     use super::*;
     use crate::FaultCause;
+    use motiond_core::washout::WashoutParams;
     use motiond_core::Geometry;
 
     pub(crate) fn test_params() -> EngineParams {
@@ -599,13 +713,13 @@ pub(crate) mod tests {
     }
 
     /// Drives an engine with an ideal driver (feedback = last command) and a host at 60 Hz.
-    struct Rig {
-        engine: Engine,
+    pub(crate) struct Rig<C = LangleyWashout> {
+        pub(crate) engine: Engine<C>,
         tick: u64,
         fb_count: u64,
         host_count: u64,
-        cmds: Vec<[f64; 6]>,
-        host: Option<AircraftState>,
+        pub(crate) cmds: Vec<[f64; 6]>,
+        pub(crate) host: Option<AircraftState>,
         feedback_on: bool,
         feedback_offset: [f64; 6],
         feedback_override: Option<[f64; 6]>,
@@ -615,8 +729,14 @@ pub(crate) mod tests {
 
     impl Rig {
         fn new() -> Rig {
+            Rig::with_engine(Engine::new(test_params()).unwrap())
+        }
+    }
+
+    impl<C: Cueing> Rig<C> {
+        pub(crate) fn with_engine(engine: Engine<C>) -> Rig<C> {
             Rig {
-                engine: Engine::new(test_params()).unwrap(),
+                engine,
                 tick: 0,
                 fb_count: 0,
                 host_count: 0,
@@ -634,7 +754,7 @@ pub(crate) mod tests {
             1_000_000_000 + self.tick * 2_000_000
         }
 
-        fn run(&mut self, ticks: u64) {
+        pub(crate) fn run(&mut self, ticks: u64) {
             for _ in 0..ticks {
                 let now = self.now();
                 if self.feedback_on {
@@ -671,7 +791,7 @@ pub(crate) mod tests {
             }
         }
 
-        fn command(&mut self, cmd: Command) -> Result<(), AckError> {
+        pub(crate) fn command(&mut self, cmd: Command) -> Result<(), AckError> {
             self.engine
                 .handle(ControlMsg {
                     id: 1,
@@ -680,7 +800,7 @@ pub(crate) mod tests {
                 .result
         }
 
-        fn assert_limits(&self) {
+        pub(crate) fn assert_limits(&self) {
             let p = self.engine.limiter().params();
             let dt = p.dt_s;
             for w in self.cmds.windows(3) {
@@ -693,6 +813,86 @@ pub(crate) mod tests {
                     assert!(((v2 - v1) / dt).abs() <= p.accel_limit_mps2 * (1.0 + 1e-6) + 1e-3);
                 }
             }
+        }
+    }
+
+    /// The felt cue of each tick against the one derived from the commanded lengths alone
+    /// (a tight Newton solve of every command, differenced), through engage, a flight of
+    /// doublets that brings the washout's limits in, and park: max errors of the specific
+    /// force (m/s²) and of the rates (rad/s), and ticks, for the commands the limiter changed
+    /// (> 1 µm), nudged (rounding at the envelope's edge) and passed. The tolerances, 1e-6
+    /// m/s² and 1e-9 rad/s, are those of differencing a pose known to ~1e-14 m at 500 Hz
+    /// (seen: 4e-8 m/s², 2e-11 rad/s); the engine's felt cue of the washout's own poses is
+    /// the washout's.
+    #[test]
+    fn the_felt_cue_is_the_commanded_lengths_cue_whether_limited_or_passed() {
+        let mut rig = Rig::new();
+        let g = rig.engine.params.geometry.clone();
+        let tight = NewtonOptions {
+            tolerance_m: 1e-14,
+            max_iterations: 50,
+            ..NewtonOptions::default()
+        };
+        let mut reference = PoseMonitor::new(rig.engine.params.dt_s(), Pose::NEUTRAL);
+        let mut guess = rig.engine.pose_sent;
+        // [limited, nudged, passed]: worst force error, worst rate error, ticks.
+        let mut worst = [(0.0f64, 0.0f64, 0u64); 3];
+        let mut from_washout = 0u64;
+        let mut step = |rig: &mut Rig, host: Option<AircraftState>| {
+            rig.host = host;
+            let before = rig.engine.limited_ticks();
+            rig.run(1);
+            let limited = rig.engine.limited_ticks() > before;
+            let cmd = *rig.cmds.last().unwrap();
+            let target = rig.engine.lengths_target;
+            let passed = (0..6).all(|i| (cmd[i] - target[i]).abs() <= PASSED_TOLERANCE_M);
+            let pose = kinematics::solve(&g, &cmd, &guess, &tight).unwrap().pose;
+            guess = pose;
+            let want = reference.step(&pose);
+            let got = rig.engine.felt;
+            let w = &mut worst[if limited {
+                0
+            } else if passed {
+                2
+            } else {
+                1
+            }];
+            for i in 0..3 {
+                let df = got.specific_force_mps2[i] - want.specific_force_mps2[i];
+                w.0 = w.0.max(df.abs());
+                w.1 = w.1.max((got.rates_radps[i] - want.rates_radps[i]).abs());
+            }
+            w.2 += 1;
+            from_washout += u64::from(rig.engine.cue_run >= 3);
+        };
+        for _ in 0..5 {
+            step(&mut rig, Some(AircraftState::level()));
+        }
+        rig.command(Command::Engage).unwrap();
+        for _ in 0..700 {
+            step(&mut rig, Some(AircraftState::level()));
+        }
+        assert_eq!(rig.engine.supervisor().state(), State::Engaged);
+        for k in 0..6000 {
+            let t = k as f64 / 500.0;
+            let sq = |p: f64| if (t / p).fract() < 0.5 { 1.0 } else { -1.0 };
+            let mut s = AircraftState::level();
+            s.specific_force_mps2.x = 4.0 * sq(3.0);
+            s.specific_force_mps2.y = 3.0 * sq(2.0);
+            s.specific_force_mps2.z = -G + 3.0 * sq(1.5);
+            s.rates_radps.z = 0.4 * sq(4.0);
+            step(&mut rig, Some(s));
+        }
+        rig.command(Command::Park).unwrap();
+        for _ in 0..1500 {
+            step(&mut rig, Some(AircraftState::level()));
+        }
+        assert_eq!(rig.engine.supervisor().state(), State::Parked);
+        eprintln!("felt cue [limited, nudged, passed]: {worst:?}, washout's {from_washout}");
+        assert!(worst.iter().all(|w| w.2 > 100), "{worst:?}");
+        assert!(from_washout > 1000, "{from_washout}");
+        for w in worst {
+            assert!(w.0 < 1e-6 && w.1 < 1e-9, "{worst:?}");
         }
     }
 

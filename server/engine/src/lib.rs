@@ -6,7 +6,8 @@
 //! - [`engine`]: [`Engine::tick`], one method per phase (monitoring, fault checks, cue,
 //!   command, felt cue);
 //! - [`params`]: its settings, taken whole from the configuration's sections;
-//! - [`cueing`]: the washout stage as the engine sees it;
+//! - [`cueing`]: the selection of the cueing algorithm (core's [`Cueing`] seam; the engine is
+//!   generic over it, the Langley washout by default);
 //! - [`supervisor`]: the state machine that decides where the base should be;
 //! - [`fade`]: the cue fade of the host-loss watchdog;
 //! - [`limiter`]: the actuator command limiter applied to every command in every state;
@@ -20,7 +21,8 @@ pub mod messages;
 pub mod params;
 pub mod supervisor;
 
-pub use engine::{Engine, TickInput, TickOutput, TickProbe};
+pub use cueing::{CueOutput, Cueing, DefaultCueing, LangleyWashout};
+pub use engine::{Engine, TickInput, TickOutput, TickProbe, PASSED_TOLERANCE_M};
 pub use fade::CueFade;
 pub use limiter::{Limiter, LimiterParams};
 pub use messages::{

@@ -42,24 +42,25 @@ pub struct FeedbackInput {
     pub count: u64,
 }
 
-/// What the control server asks of the pipeline.
+/// What the control server asks of the pipeline; `P` is the cueing algorithm's parameters
+/// ([`motiond_core::cueing::Cueing::Params`], the Langley washout's by default).
 ///
 /// The parameters travel by value (about 600 bytes through a 32-slot queue): boxing them
 /// would make the pipeline thread free heap memory.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ControlRequest {
+pub enum ControlRequest<P = WashoutParams> {
     /// A state-machine command.
     Command(Command),
     /// New washout parameters (accepted only while parked or in hold).
-    SetParams(WashoutParams),
+    SetParams(P),
 }
 
 /// A request with the id its acknowledgement carries.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControlMsg {
+pub struct ControlMsg<P = WashoutParams> {
     pub id: u64,
-    pub request: ControlRequest,
+    pub request: ControlRequest<P>,
 }
 
 /// Why the pipeline refused a request.
@@ -109,9 +110,10 @@ pub struct DriverCommand {
     pub state: State,
 }
 
-/// Everything status reports, published by the pipeline every tick.
+/// Everything status reports, published by the pipeline every tick; `P` is the cueing
+/// algorithm's parameters (the Langley washout's by default).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Snapshot {
+pub struct Snapshot<P = WashoutParams> {
     /// Last tick computed.
     pub tick: u64,
     /// Fixed rate, Hz.
@@ -156,7 +158,7 @@ pub struct Snapshot {
     /// Acknowledgements of the last [`ACK_RING`] control requests.
     pub acks: [Option<Ack>; ACK_RING],
     /// Washout parameters in use.
-    pub params: WashoutParams,
+    pub params: P,
     /// Wall-clock-free health beat: `motiond_rt::now_ns` of the last tick.
     pub beat_ns: u64,
 }

@@ -154,6 +154,10 @@ pub enum EngineError {
     Limiter(LimiterParams),
     #[error("washout: {0}")]
     Washout(#[from] ParamsError),
+    /// The cueing algorithm given to `Engine::with_cueing` runs at another rate or for
+    /// another base than the engine's settings.
+    #[error("the cueing algorithm's {0} is not the engine's")]
+    CueingMismatch(&'static str),
 }
 
 /// The park pose with every leg at `lo` (the lowest allowed command): straight below

@@ -9,6 +9,7 @@
 //! at that tick (the caller holds a flight's samples between frames); the base's answer to a
 //! command arrives just before the next tick (a driver faster than the engine).
 
+use motiond_core::cueing::{Cueing, LangleyWashout};
 use motiond_core::servo::{ServoError, ServoParams};
 use motiond_core::{AircraftState, Geometry};
 use motiond_engine::{
@@ -78,10 +79,11 @@ impl SimulatedBase for ServoBase {
     }
 }
 
-/// The engine and a base, ticked in simulated time.
+/// The engine (over any cueing algorithm `C`, the Langley washout by default) and a base,
+/// ticked in simulated time.
 #[derive(Clone)]
-pub struct Rig<B: SimulatedBase> {
-    engine: Engine,
+pub struct Rig<B: SimulatedBase, C = LangleyWashout> {
+    engine: Engine<C>,
     base: B,
     tick: u64,
     period_ns: u64,
@@ -94,9 +96,9 @@ pub struct Rig<B: SimulatedBase> {
 /// The clock of tick 0, ns (ages are differences; any origin would do).
 const EPOCH_NS: u64 = 1_000_000_000;
 
-impl<B: SimulatedBase> Rig<B> {
+impl<B: SimulatedBase, C: Cueing> Rig<B, C> {
     /// The engine at rest on its park pose and the base answering its first command.
-    pub fn new(engine: Engine, base: B) -> Rig<B> {
+    pub fn new(engine: Engine<C>, base: B) -> Rig<B, C> {
         let period_ns = (1e9 / engine.params().rate_hz).round().max(1.0) as u64;
         let mut rig = Rig {
             engine,
@@ -118,7 +120,7 @@ impl<B: SimulatedBase> Rig<B> {
     }
 
     /// The engine.
-    pub fn engine(&self) -> &Engine {
+    pub fn engine(&self) -> &Engine<C> {
         &self.engine
     }
 
@@ -154,7 +156,7 @@ impl<B: SimulatedBase> Rig<B> {
     }
 
     /// [`Rig::tick`], showing `probe` what happens inside the engine.
-    pub fn tick_probed<P: TickProbe>(
+    pub fn tick_probed<P: TickProbe<C::Output>>(
         &mut self,
         host: Option<&AircraftState>,
         probe: &mut P,
