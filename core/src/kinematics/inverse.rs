@@ -883,6 +883,54 @@ mod tests {
     }
 
     #[test]
+    fn accepted_poses_keep_the_extrapolation_and_the_factorization() {
+        // The engine's commanded-pose tracker: most ticks' poses are known (accepted), an
+        // odd tick is solved, to 1e-13 m, warm from the accepted ones.
+        let g = Geometry::langley_default();
+        let pose_at = |k: usize| {
+            let t = k as f64 / 500.0;
+            Pose {
+                x: 0.25 * (3.1 * t).sin(),
+                y: 0.2 * (2.5 * t + 1.0).sin(),
+                z: -0.1 * (4.4 * t).sin(),
+                psi: 0.1 * (1.9 * t).sin(),
+                theta: 0.15 + 0.05 * (1.3 * t).sin(),
+                phi: 0.1 * (3.8 * t).cos(),
+            }
+        };
+        let o = NewtonOptions {
+            tolerance_m: 1e-13,
+            max_iterations: 20,
+            ..NewtonOptions::default()
+        };
+        let mut tracker = InverseTracker::new(pose_at(0), o);
+        let (mut solved, mut fresh, mut worst) = (0, 0, 0);
+        for k in 1..1000 {
+            if k % 7 != 0 {
+                tracker.accept(pose_at(k));
+                assert_eq!(tracker.last(), pose_at(k));
+                continue;
+            }
+            let s = tracker.step(&g, &lengths(&g, &pose_at(k))).unwrap();
+            for (a, b) in s.pose.to_array().iter().zip(pose_at(k).to_array()) {
+                assert!((a - b).abs() <= 1e-12, "{a} {b}");
+            }
+            solved += 1;
+            fresh += usize::from(tracker.age == 0);
+            worst = worst.max(s.iterations);
+        }
+        assert_eq!(solved, 142);
+        // The factorization is carried over the accepted ticks (it ages with them: a new
+        // one every 64 ticks, about 1 in 9 solves, or when the chord steps stall); a reset
+        // instead would form one for every solve.
+        assert!(
+            fresh <= 30,
+            "{fresh} of {solved} solves formed a new Jacobian"
+        );
+        assert!(worst <= 6, "worst {worst} iterations");
+    }
+
+    #[test]
     fn typed_errors() {
         let g = Geometry::langley_default();
         let o = NewtonOptions::default();
