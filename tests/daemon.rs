@@ -1,6 +1,7 @@
 //! End-to-end tests of `motiond run`: the real binary on loopback, unique free ports, a temp
 //! configuration with short engage/park times, a stub driver inside the test (a UDP socket
-//! that echoes the commanded lengths back as feedback, with fault injection), host packets
+//! that echoes the commanded lengths back as feedback, and reports its lengths every 2 ms
+//! when no command comes, with fault injection), host packets
 //! sent with the protocol crate's native encoder, the control socket spoken with the
 //! protocol crate's messages.
 //!
@@ -72,7 +73,7 @@ struct Stub {
 impl Stub {
     fn start(listen: u16, feedback_to: u16) -> Stub {
         let sock = UdpSocket::bind(("127.0.0.1", listen)).unwrap();
-        sock.set_read_timeout(Some(Duration::from_millis(20)))
+        sock.set_read_timeout(Some(Duration::from_millis(2)))
             .unwrap();
         let to: SocketAddr = ([127, 0, 0, 1], feedback_to).into();
         let mode = Arc::new(AtomicU8::new(Mode::Echo as u8));
@@ -81,14 +82,27 @@ impl Stub {
         let (m, s, c) = (Arc::clone(&mode), Arc::clone(&stop), Arc::clone(&commands));
         let join = std::thread::spawn(move || {
             let mut buf = [0u8; 1024];
+            // Where the stub's legs are: at the daemon's park lengths until commanded. Like a
+            // real driver it reports them also when no command comes (every 2 ms): the
+            // daemon sends nothing before its first feedback (issue 14 item 1).
+            let mut at = [LANGLEY_L_MIN_M + MARGIN_M; 6];
+            let mut echo = 0u32;
             while !s.load(Ordering::Relaxed) {
-                let Ok((n, _)) = sock.recv_from(&mut buf) else {
-                    continue;
+                if let Ok((n, _)) = sock.recv_from(&mut buf) {
+                    let cmd = decode_command(&buf[..n]).expect("the daemon sent a bad command");
+                    c.lock()
+                        .unwrap()
+                        .push((cmd.sequence, cmd.state, cmd.lengths_m));
+                    at = cmd.lengths_m;
+                    echo = cmd.sequence;
+                }
+                let cmd = motiond_protocol::driver::CommandPacket {
+                    sequence: echo,
+                    timestamp_us: 0,
+                    state: 0,
+                    lengths_m: at,
+                    velocities_mps: [0.0; 6],
                 };
-                let cmd = decode_command(&buf[..n]).expect("the daemon sent a bad command");
-                c.lock()
-                    .unwrap()
-                    .push((cmd.sequence, cmd.state, cmd.lengths_m));
                 let mut lengths = cmd.lengths_m;
                 match m.load(Ordering::Relaxed) {
                     x if x == Mode::Silent as u8 => continue,

@@ -932,3 +932,92 @@ fn item1_the_daemons_first_commands_are_where_the_simulated_base_rests() {
     assert!(d.tap.at_park(&d.limits));
     d.finish();
 }
+
+// ---------------------------------------------------------------------------------------
+// Item 1: a restart starts from where the base is, not from park
+// ---------------------------------------------------------------------------------------
+
+/// The largest |a − b| over the six legs.
+fn worst(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    (0..6).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn item1_a_daemon_restarted_mid_flight_starts_where_the_base_is_and_parks_only_on_park() {
+    let mut d = Daemon::start("restart", &Settings::default());
+    let host = common::HostSender::start(d.ports.host, 120.0, 1, 300);
+    d.call("engage").expect("engage refused");
+    // Half-way up the 3 s engage ramp (legs ≈ 0.3 m above park, ≈ 0.37 m/s): a crash.
+    std::thread::sleep(Duration::from_millis(1500));
+    d.kill();
+    let before = d.tap.count();
+    let last_old = d.tap.last().expect("commands before the crash");
+    assert!(
+        last_old.lengths_m.iter().all(|l| *l > d.limits.lo_m + 0.1),
+        "the crash must leave the base away from park: {:?}",
+        last_old.lengths_m
+    );
+    // systemd starts a new daemon; let it run for a second where the base stands.
+    d.respawn();
+    let t0 = Instant::now();
+    while d.tap.count() < before + 500 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "{} commands after the restart\n{}",
+            d.tap.count() - before,
+            d.log()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let cmds = d.tap.commands();
+    let new = &cmds[before..];
+    let first = new[0];
+    let measured = first.measured_m.expect("feedback before the first command");
+    let step = worst(&first.lengths_m, &measured);
+    eprintln!(
+        "first command after the restart {:.4?} m, measured {:.4?} m: {:.2} mm apart; \
+         the crashed daemon's last {:.4?} m",
+        first.lengths_m,
+        measured,
+        step * 1e3,
+        last_old.lengths_m
+    );
+    assert!(
+        step < 3e-3,
+        "the first command after the restart is {:.1} mm from the measured lengths",
+        step * 1e3
+    );
+    // No command of the new daemon moved the base towards park: it stands where it was
+    // found (at most the stopping distance of a leg at full speed, v²/2a ≈ 32 mm).
+    for c in new {
+        assert!(
+            worst(&c.lengths_m, &first.lengths_m) < 0.035,
+            "seq {}: {:?} moved away from where the base was found {:?}",
+            c.sequence,
+            c.lengths_m,
+            first.lengths_m
+        );
+    }
+    let (gap, v, a) = check_time_axis(new, &d.limits);
+    eprintln!("after the restart: largest gap {gap} ticks, |v| ≤ {v:.4} m/s, |a| ≤ {a:.3} m/s²");
+    let s = d.wait_for(Duration::from_secs(5), "status", |s| {
+        s["lengths_meas"].is_array()
+    });
+    assert_eq!(
+        s["state"], "unparked",
+        "away from park is not parked: {s:#}"
+    );
+    assert!(d.log().contains("found"), "{}", d.log());
+    // The operator parks it (motiond ctl over the administrative socket).
+    let (code, out, _) = ctl_unix(&d, "park");
+    assert_eq!(code, 0, "ctl park: {out}");
+    d.wait_for(Duration::from_secs(20), "parked", |s| {
+        s["state"] == "parked"
+    });
+    host.stop();
+    let cmds = d.tap.commands();
+    let (_, v, a) = check_time_axis(&cmds[before..], &d.limits);
+    eprintln!("down to park: |v| ≤ {v:.4} m/s, |a| ≤ {a:.3} m/s²");
+    assert!(d.tap.at_park(&d.limits));
+    d.finish();
+}

@@ -349,6 +349,11 @@ pub struct SafetySection {
     pub following_error_m: f64,
     /// ... for longer than this → fault, ms (≥ 20).
     pub following_error_ms: u64,
+    /// The servo's velocity lag, s: the following-error threshold of a leg is
+    /// `following_error_m + following_lag_s · |v|`, `|v|` the leg's commanded speed (held
+    /// with this time constant as it falls), so that a servo lagging a fast command is no
+    /// fault and a leg that stops following still is (0: a fixed threshold; 0..=1).
+    pub following_lag_s: f64,
     /// Park → neutral rise time, s.
     pub engage_s: f64,
     /// Neutral → park return time, s.
@@ -366,6 +371,7 @@ impl Default for SafetySection {
             accel_limit_mps2: 0.6 * motiond_core::G,
             following_error_m: 0.05,
             following_error_ms: 250,
+            following_lag_s: 0.1,
             engage_s: 5.0,
             park_s: 5.0,
             stall_fault_ms: 100,

@@ -292,6 +292,16 @@ impl Config {
         p.positive("safety.accel_limit_mps2", s.accel_limit_mps2);
         p.positive("safety.following_error_m", s.following_error_m);
         p.threshold_ms("safety.following_error_ms", s.following_error_ms);
+        p.non_negative("safety.following_lag_s", s.following_lag_s);
+        if s.following_lag_s > 1.0 {
+            p.push(
+                "safety.following_lag_s",
+                format!(
+                    "{} s is above 1 s (no servo lags that much)",
+                    s.following_lag_s
+                ),
+            );
+        }
         p.threshold_ms("safety.stall_fault_ms", s.stall_fault_ms);
         p.positive("safety.engage_s", s.engage_s);
         p.positive("safety.park_s", s.park_s);

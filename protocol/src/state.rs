@@ -21,17 +21,22 @@ pub enum MotionState {
     Parking,
     /// Latched fault; the base is parked under control. Code 5.
     Fault,
+    /// Not known to be on the park position: waiting for the driver's first feedback (no
+    /// command is sent), or at rest where the base was found away from park (at start-up, or
+    /// when feedback came back after a loss). Only `park` or `engage` moves it. Code 6.
+    Unparked,
 }
 
 impl MotionState {
     /// Every state, in code order.
-    pub const ALL: [MotionState; 6] = [
+    pub const ALL: [MotionState; 7] = [
         MotionState::Parked,
         MotionState::Engaging,
         MotionState::Engaged,
         MotionState::Hold,
         MotionState::Parking,
         MotionState::Fault,
+        MotionState::Unparked,
     ];
 
     /// The one-byte code of the driver command packet.
@@ -53,6 +58,7 @@ impl MotionState {
             MotionState::Hold => "hold",
             MotionState::Parking => "parking",
             MotionState::Fault => "fault",
+            MotionState::Unparked => "unparked",
         }
     }
 }
@@ -77,6 +83,6 @@ mod tests {
                 format!("\"{}\"", s.name())
             );
         }
-        assert_eq!(MotionState::from_code(6), None);
+        assert_eq!(MotionState::from_code(7), None);
     }
 }

@@ -90,6 +90,9 @@ pub struct Recorded {
     pub state: u8,
     pub lengths_m: [f64; 6],
     pub at: Instant,
+    /// The lengths of the newest feedback packet the driver had sent before this command
+    /// reached it (proxy only), m.
+    pub measured_m: Option<[f64; 6]>,
 }
 
 /// What [`check_commands`] found.
@@ -216,11 +219,15 @@ impl DriverTap {
         );
         let join = std::thread::spawn(move || {
             let mut buf = [0u8; 2048];
+            let mut measured = None;
             while !s.load(Ordering::Relaxed) {
                 let Ok((n, from)) = sock.recv_from(&mut buf) else {
                     continue;
                 };
                 if let (Some(fb), true) = (feedback, Some(from) == forward_to) {
+                    if let Ok(p) = decode_feedback(&buf[..n]) {
+                        measured = Some(p.lengths_m);
+                    }
                     let forced = e.load(Ordering::Relaxed);
                     let bits = f1.swap(0, Ordering::Relaxed);
                     match decode_feedback(&buf[..n]) {
@@ -247,6 +254,7 @@ impl DriverTap {
                         state: cmd.state,
                         lengths_m: cmd.lengths_m,
                         at,
+                        measured_m: measured,
                     }),
                     Err(_) => {
                         u.fetch_add(1, Ordering::Relaxed);
@@ -546,6 +554,7 @@ park_timeout_s = 10.0
 /// A daemon under test with its tap and simulated base.
 pub struct Daemon {
     child: Option<Child>,
+    config: PathBuf,
     pub ports: Ports,
     pub limits: Limits,
     pub tap: DriverTap,
@@ -569,18 +578,10 @@ impl Daemon {
         );
         let path = dir.join("motiond.toml");
         std::fs::write(&path, config_text(settings, &ports)).expect("write config");
-        let log = std::fs::File::create(dir.join("daemon.log")).expect("log file");
-        let child = Command::new(BIN)
-            .args(["run", "--config"])
-            .arg(&path)
-            .env("RUST_LOG", "info")
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(log)
-            .spawn()
-            .expect("spawn motiond run");
+        let child = spawn_run(&path, &dir);
         let d = Daemon {
             child: Some(child),
+            config: path,
             ports,
             limits: Limits::langley(f64::from(settings.rate_hz)),
             tap,
@@ -592,6 +593,31 @@ impl Daemon {
             s["state"] == "parked" && s["lengths_meas"].is_array()
         });
         d
+    }
+
+    /// SIGKILL: a crash (no park, no safe stop); waits for the exit.
+    pub fn kill(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+
+    /// A new `motiond run` on the same configuration, ports, tap and simulated base, as
+    /// systemd's `Restart=on-failure` starts one after a crash (its log is appended to the
+    /// first one's); returns once its control socket answers.
+    pub fn respawn(&mut self) {
+        assert!(self.child.is_none(), "the daemon is still running");
+        self.child = Some(spawn_run(&self.config, &self.dir));
+        let t0 = Instant::now();
+        while self.status().is_none() {
+            assert!(
+                t0.elapsed() < Duration::from_secs(20),
+                "the new daemon does not answer\n{}",
+                self.log()
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
     }
 
     /// Stop the daemon (SIGSTOP) for `d`, then let it go on (SIGCONT).
@@ -724,6 +750,24 @@ impl Daemon {
         let _ = std::fs::remove_dir_all(&self.dir);
         check
     }
+}
+
+/// `motiond run --config PATH`, its log appended to `dir/daemon.log`.
+fn spawn_run(path: &Path, dir: &Path) -> Child {
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join("daemon.log"))
+        .expect("log file");
+    Command::new(BIN)
+        .args(["run", "--config"])
+        .arg(path)
+        .env("RUST_LOG", "info")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .expect("spawn motiond run")
 }
 
 impl Drop for Daemon {

@@ -359,6 +359,15 @@ impl ParkCheck {
     /// way with fresh feedback); `Some(Ok)` when measured at park; `Some(Err(why))` when the
     /// commands are at park but no fresh feedback can confirm it.
     fn verdict(&self, s: &motiond_engine::Snapshot) -> Option<Result<(), String>> {
+        if s.state == motiond_engine::State::Unparked {
+            // Nothing moves a base away from park but the operator's park or engage (issue
+            // 14 item 1); the safe stop brings any motion left to rest.
+            return Some(Err(
+                "the base is not parked (unparked: away from park, or no driver feedback); \
+                 a shutdown does not move it"
+                    .into(),
+            ));
+        }
         if !s.parked {
             return None;
         }

@@ -22,12 +22,14 @@ use motiond_core::washout::WashoutParams;
 use motiond_core::{AircraftState, Pose, G};
 
 use crate::cueing::Cueing;
+use crate::following::FollowingBound;
 use crate::messages::{
     Ack, AckError, ControlMsg, ControlRequest, DriverCommand, FeedbackInput, HostInput,
     LoopSummary, RecordRow, Snapshot, ACK_RING,
 };
 pub use crate::params::{park_pose_at, EngineError, EngineParams, MEASURED_TOLERANCE_M};
-use crate::supervisor::min_jerk;
+use crate::seed::FeedbackSeed;
+use crate::supervisor::{min_jerk, PARK_TOLERANCE_M};
 use crate::{
     Command, CueFade, FaultCause, Health, Limiter, NonFiniteSource, Rejection, State, Supervisor,
 };
@@ -37,6 +39,9 @@ use crate::{
 pub struct TickOutput {
     /// The command to send.
     pub command: DriverCommand,
+    /// Whether to send it: false until the driver's feedback has seeded the engine (and
+    /// again after feedback was lost at rest), issue 14 item 1.
+    pub send: bool,
     /// Arrival time of a host sample used for the first time this tick (for the latency).
     pub new_host_arrival_ns: Option<u64>,
     /// The row to record.
@@ -128,6 +133,15 @@ pub struct Engine {
     last_tick: u64,
     /// The wake-up time of the previous tick (none before the first).
     last_now_ns: Option<u64>,
+    /// The seed of the limiter from the driver's feedback (issue 14 item 1).
+    seed: FeedbackSeed,
+    /// Commands are sent (the limiter was seeded and feedback has not been lost at rest).
+    live: bool,
+    /// A seeded base is being brought to rest where it is.
+    stopping: bool,
+    /// The velocity-aware following-error thresholds (issue 14 item 14).
+    following: FollowingBound,
+    park_lengths: [f64; 6],
 }
 
 /// A cross-fade from the old washout's pose to the new one after set-params in hold.
@@ -199,6 +213,15 @@ impl Engine {
             acks_next: 0,
             last_tick: 0,
             last_now_ns: None,
+            seed: FeedbackSeed::new(params.measured_range_m()),
+            live: false,
+            stopping: false,
+            following: FollowingBound::new(
+                params.safety.following_error_m,
+                params.safety.following_lag_s,
+                params.dt_s(),
+            ),
+            park_lengths,
             params,
         })
     }
@@ -216,6 +239,13 @@ impl Engine {
     /// The limiter (commanded lengths and velocities).
     pub fn limiter(&self) -> &Limiter {
         &self.limiter
+    }
+
+    /// Whether commands are sent and the seeded base has come to rest (issue 14 item 1):
+    /// false before the driver's feedback has seeded the engine, while a seeded base is
+    /// still being stopped, and after feedback was lost at rest.
+    pub fn is_commanding(&self) -> bool {
+        self.live && !self.stopping
     }
 
     /// The measured pose (inverse transform of the newest finite feedback).
@@ -262,7 +292,7 @@ impl Engine {
             }
             ControlRequest::Command(cmd) => self
                 .supervisor
-                .command(self.last_tick, cmd, self.feedback_fresh())
+                .command(self.last_tick, cmd, self.feedback_fresh() && self.live)
                 .map_err(AckError::Rejected),
             ControlRequest::SetParams(p) => self.set_params(p),
         };
@@ -300,10 +330,12 @@ impl Engine {
         self.overrun_streak = inp.overrun_streak;
         self.driver_fault_bits = inp.feedback.map_or(0, |f| f.fault_bits);
         let monitored = self.monitor(inp);
+        self.link(inp);
         self.check(inp, &monitored);
         let new_host_arrival_ns = self.cue(inp, probe);
         let (cmd, target) = self.command(inp.tick, elapsed);
         let commanded_pose = self.feel(&cmd, target);
+        self.come_to_rest(inp.tick);
         let state = self.supervisor.state();
         TickOutput {
             command: DriverCommand {
@@ -311,6 +343,7 @@ impl Engine {
                 lengths_m: cmd,
                 state,
             },
+            send: self.live,
             new_host_arrival_ns,
             row: RecordRow {
                 tick: inp.tick,
@@ -337,7 +370,10 @@ impl Engine {
             let stalled_ns = inp.now_ns.saturating_sub(prev);
             let bound_ns = self.params.safety.stall_fault_ms.saturating_mul(1_000_000);
             // Parked, a stall moves nothing: only a moving base is parked for it.
-            let moving = !matches!(self.supervisor.state(), State::Parked | State::Fault);
+            let moving = !matches!(
+                self.supervisor.state(),
+                State::Parked | State::Fault | State::Unparked
+            );
             if stalled_ns > bound_ns && moving {
                 let ms = u32::try_from(stalled_ns / 1_000_000).unwrap_or(u32::MAX);
                 self.supervisor.raise(inp.tick, FaultCause::Stall { ms });
@@ -399,9 +435,86 @@ impl Engine {
         }
     }
 
+    /// Phase 1½ (issue 14 item 1): no command before the driver's feedback seeds the
+    /// limiter at the measured lengths and velocities ([`crate::seed`]); a seeded base is
+    /// then brought to rest where it is ([`Engine::come_to_rest`]). Feedback lost while at
+    /// rest stops the commands until the driver seeds the engine again (while moving, the
+    /// feedback timeout's fault parks the base first).
+    fn link(&mut self, inp: &TickInput) {
+        let timeout_ns = self.params.feedback_timeout_ms.saturating_mul(1_000_000);
+        let seed = self
+            .seed
+            .observe(inp.feedback.as_ref(), inp.now_ns, timeout_ns);
+        if self.live {
+            let at_rest = !self.stopping && self.supervisor.is_parked() && self.limiter.at_rest();
+            if !self.feedback_fresh() && at_rest {
+                self.live = false;
+                self.seed.clear();
+                self.supervisor.lost(inp.tick);
+            }
+        } else if let Some(s) = seed {
+            self.limiter.seed(s.lengths_m, s.velocities_mps);
+            self.lengths_cmd = self.limiter.positions();
+            // The pose of the commands from now on, warm-started where the base was measured.
+            let pose = self.pose_meas.unwrap_or(Pose::NEUTRAL);
+            self.cmd_tracker.reset(pose);
+            self.pose_cmd = pose;
+            self.following.reset();
+            self.live = true;
+            self.stopping = true;
+            self.seed.clear();
+        }
+    }
+
+    /// After a seed: once the limiter has brought every leg to rest, the supervisor is told
+    /// where the base is (at park within [`PARK_TOLERANCE_M`], measured and commanded, or
+    /// away from it); until then it holds the pose of the commands.
+    fn come_to_rest(&mut self, tick: u64) {
+        if !self.stopping {
+            return;
+        }
+        let cmd = self.lengths_cmd;
+        let exact = kinematics::lengths(&self.params.geometry, &self.pose_sent)
+            .iter()
+            .zip(cmd.iter())
+            .all(|(a, b)| (a - b).abs() < 1e-6);
+        if !self.supervisor.is_parked() || !exact {
+            // A ramp took over, or no pose for these lengths yet (held where they are).
+            self.stopping = self.supervisor.is_parked();
+            return;
+        }
+        if !self.limiter.at_rest() {
+            self.supervisor.hold_at(self.pose_sent);
+            return;
+        }
+        self.stopping = false;
+        let away = |l: &[f64; 6]| {
+            (0..6)
+                .map(|i| (l[i] - self.park_lengths[i]).abs())
+                .fold(0.0, f64::max)
+        };
+        let meas = self.lengths_meas.map_or(f64::INFINITY, |m| away(&m));
+        let at_park = away(&cmd).max(meas) <= PARK_TOLERANCE_M;
+        let away_mm = (away(&cmd) * 1000.0).round().min(f64::from(u32::MAX)) as u32;
+        self.supervisor
+            .found(tick, self.pose_sent, at_park, away_mm);
+    }
+
+    /// Whether fresh feedback measures every leg within [`PARK_TOLERANCE_M`] of park.
+    fn measured_at_park(&self) -> bool {
+        self.feedback_fresh()
+            && self.lengths_meas.is_some_and(|m| {
+                m.iter()
+                    .zip(self.park_lengths.iter())
+                    .all(|(m, p)| (m - p).abs() <= PARK_TOLERANCE_M)
+            })
+    }
+
     /// Phase 2: fault checks against the command the driver is following.
     fn check(&mut self, inp: &TickInput, m: &Monitored) {
+        let following_threshold_m = self.following.update(&self.limiter.velocities());
         let health = Health {
+            following_threshold_m,
             feedback_age_ticks: m.age_ticks,
             measured_lengths_m: m.measured,
             feedback_new: m.new,
@@ -469,6 +582,14 @@ impl Engine {
     /// Phase 4: target → lengths → limiter (over the `elapsed` grid ticks since the last
     /// command); returns the command and the target pose.
     fn command(&mut self, tick: u64, elapsed: u64) -> ([f64; 6], Pose) {
+        if !self.live {
+            return (self.lengths_cmd, self.pose_cmd);
+        }
+        if self.stopping && self.supervisor.is_parked() {
+            let (cmd, _) = self.limiter.step_over(&[f64::NAN; 6], elapsed);
+            self.lengths_cmd = cmd;
+            return (cmd, self.pose_cmd);
+        }
         let mut target = self.supervisor.target(tick, &self.cue_pose);
         let mut lengths = kinematics::lengths(&self.params.geometry, &target);
         if !target.is_finite() || !lengths.iter().all(|l| l.is_finite()) {
@@ -485,7 +606,8 @@ impl Engine {
         self.limited_ticks += u64::from(report.limited_legs > 0);
         self.pose_cmd = target;
         self.lengths_cmd = cmd;
-        let settled = self.settled();
+        // Parked means measured at park too, not only commanded there.
+        let settled = self.settled() && self.measured_at_park();
         self.supervisor.settled(tick, settled);
         (cmd, target)
     }
@@ -556,7 +678,10 @@ impl Engine {
             tick: self.last_tick,
             rate_hz: self.params.rate_hz,
             state: self.supervisor.state(),
-            parked: self.supervisor.is_parked() && self.settled(),
+            // Unparked holds the park pose only as a placeholder until the seed.
+            parked: self.supervisor.state() != State::Unparked
+                && self.supervisor.at_park()
+                && self.settled(),
             fault: self.supervisor.fault(),
             transitions: *self.supervisor.log(),
             pose_cmd: self.pose_sent,
@@ -694,6 +819,136 @@ pub(crate) mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_restart_seeds_where_the_moving_base_is_and_moves_it_only_on_park() {
+        // The base stands away from park, its legs still moving down at 0.3 m/s (a daemon
+        // died mid-flight); its driver follows every command sent, with the servo's lag
+        // ignored (a kinematic base), and measures from the first tick.
+        let mut e = Engine::new(test_params()).unwrap();
+        let p = *e.limiter().params();
+        let mut base = [3.30, 3.34, 3.01, 3.30, 3.34, 3.01];
+        let mut v = [-0.3; 6];
+        let mut sent: Vec<[f64; 6]> = Vec::new();
+        let mut first_sent = None;
+        for k in 0..600u64 {
+            let now = 1_000_000_000 + k * 2_000_000;
+            let fb = FeedbackInput {
+                lengths_m: base,
+                fault_bits: 0,
+                arrival_ns: now,
+                count: k + 1,
+            };
+            let out = e.tick(&TickInput {
+                tick: k,
+                now_ns: now,
+                host: None,
+                feedback: Some(fb),
+                overrun_streak: 0,
+            });
+            if out.send {
+                if first_sent.is_none() {
+                    first_sent = Some((k, out.command.lengths_m, base));
+                }
+                sent.push(out.command.lengths_m);
+                // The base follows the command (its velocity is then the command's).
+                for i in 0..6 {
+                    v[i] = (out.command.lengths_m[i] - base[i]) / p.dt_s;
+                }
+                base = out.command.lengths_m;
+            } else {
+                assert!(first_sent.is_none(), "a gap in the commands at tick {k}");
+                for i in 0..6 {
+                    base[i] += v[i] * p.dt_s;
+                }
+            }
+            if k == 300 {
+                assert_eq!(e.supervisor().state(), State::Unparked);
+                let snap = e.snapshot(LoopSummary::default(), 0, 0, 0);
+                assert!(!snap.parked);
+                assert!(e.is_commanding());
+            }
+        }
+        let (k0, cmd0, meas0) = first_sent.expect("never seeded");
+        // Seeded after four packets over 6 ms, at the measured lengths (+ one tick of motion).
+        assert!(k0 <= 5, "first command at tick {k0}");
+        for i in 0..6 {
+            assert!(
+                (cmd0[i] - meas0[i]).abs() < 2e-3,
+                "leg {i}: {} vs {}",
+                cmd0[i],
+                meas0[i]
+            );
+        }
+        // The velocity was taken over: the first step is the motion's own (no step to rest).
+        let v0 = (sent[1][0] - sent[0][0]) / p.dt_s;
+        assert!((v0 + 0.3).abs() < 0.05, "first velocity {v0}");
+        // Held away from park: nothing moved it there.
+        let held = *sent.last().unwrap();
+        assert!(held.iter().all(|l| *l > p.lo_m + 0.3));
+        let mut rig_cmds = sent.clone();
+        // Park, on the operator's command: within the limits down to park, then Parked.
+        e.handle(ControlMsg {
+            id: 1,
+            request: ControlRequest::Command(Command::Park),
+        })
+        .result
+        .unwrap();
+        assert_eq!(e.supervisor().state(), State::Parking);
+        for k in 600..2000u64 {
+            let now = 1_000_000_000 + k * 2_000_000;
+            let out = e.tick(&TickInput {
+                tick: k,
+                now_ns: now,
+                host: None,
+                feedback: Some(FeedbackInput {
+                    lengths_m: base,
+                    fault_bits: 0,
+                    arrival_ns: now,
+                    count: k + 1,
+                }),
+                overrun_streak: 0,
+            });
+            assert!(out.send);
+            base = out.command.lengths_m;
+            rig_cmds.push(base);
+        }
+        assert_eq!(e.supervisor().state(), State::Parked);
+        assert!(base.iter().all(|l| (l - p.lo_m).abs() < 1e-6));
+        let mut rig = Rig::new();
+        rig.cmds = rig_cmds;
+        rig.engine = e;
+        rig.assert_limits();
+    }
+
+    #[test]
+    fn nothing_is_sent_before_feedback_and_a_base_found_at_park_is_parked() {
+        let mut rig = Rig::new();
+        rig.feedback_on = false;
+        let out = rig.engine.tick(&TickInput {
+            tick: 0,
+            now_ns: 1_000_000_000,
+            host: None,
+            feedback: None,
+            overrun_streak: 0,
+        });
+        assert!(!out.send);
+        assert_eq!(out.command.state, State::Unparked);
+        rig.tick = 1;
+        rig.feedback_on = true;
+        rig.run(20);
+        assert_eq!(rig.engine.supervisor().state(), State::Parked);
+        let snap = rig.engine.snapshot(LoopSummary::default(), 0, 0, 0);
+        assert!(snap.parked);
+        // Feedback lost at rest: Unparked, and no command until it is back.
+        rig.feedback_on = false;
+        rig.run(150);
+        assert_eq!(rig.engine.supervisor().state(), State::Unparked);
+        assert!(!rig.engine.is_commanding());
+        rig.feedback_on = true;
+        rig.run(20);
+        assert_eq!(rig.engine.supervisor().state(), State::Parked);
     }
 
     #[test]

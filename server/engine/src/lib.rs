@@ -10,14 +10,18 @@
 //! - [`supervisor`]: the state machine that decides where the base should be;
 //! - [`fade`]: the cue fade of the host-loss watchdog;
 //! - [`limiter`]: the actuator command limiter applied to every command in every state;
+//! - [`seed`]: the limiter's seed from the driver's feedback (no command before it);
+//! - [`following`]: the velocity-aware following-error thresholds;
 //! - [`messages`]: what crosses the engine's boundary (all `Copy`, no heap).
 
 pub mod cueing;
 pub mod engine;
 pub mod fade;
+pub mod following;
 pub mod limiter;
 pub mod messages;
 pub mod params;
+pub mod seed;
 pub mod supervisor;
 
 pub use engine::{Engine, TickInput, TickOutput, TickProbe};
@@ -30,5 +34,5 @@ pub use messages::{
 pub use params::{park_pose_at, EngineError, EngineParams, MEASURED_TOLERANCE_M};
 pub use supervisor::{
     Command, FaultCause, Health, NonFiniteSource, Reason, Rejection, State, Supervisor,
-    SupervisorParams, TransitionLog,
+    SupervisorParams, TransitionLog, PARK_TOLERANCE_M,
 };

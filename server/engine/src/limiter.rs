@@ -169,6 +169,39 @@ impl Limiter {
         self.prev_target = self.positions();
     }
 
+    /// Seed every leg with a measured length and velocity (issue 14 item 1: the first
+    /// command follows on from where the base is and how it moves). Each length is clamped
+    /// into the range and each velocity into the feasible window of [`limit_leg`] (the
+    /// velocity limit and the braking envelope towards both bounds), so the limiter's
+    /// invariant holds from the first step on; a non-finite value becomes the middle of the
+    /// range at rest.
+    pub fn seed(&mut self, lengths_m: [f64; 6], velocities_mps: [f64; 6]) {
+        let p = self.params;
+        for ((leg, &l), &v) in self
+            .legs
+            .iter_mut()
+            .zip(lengths_m.iter())
+            .zip(velocities_mps.iter())
+        {
+            let (l, v) = if l.is_finite() && v.is_finite() {
+                (l.clamp(p.lo_m, p.hi_m), v)
+            } else {
+                (0.5 * (p.lo_m + p.hi_m), 0.0)
+            };
+            let up = stopping_speed(p.hi_m - l, p.accel_limit_mps2, p.dt_s);
+            let down = stopping_speed(l - p.lo_m, p.accel_limit_mps2, p.dt_s);
+            let v = v
+                .min(up)
+                .max(-down)
+                .clamp(-p.velocity_limit_mps, p.velocity_limit_mps);
+            *leg = LegState {
+                position_m: l,
+                velocity_mps: v,
+            };
+        }
+        self.prev_target = self.positions();
+    }
+
     /// The parameters.
     pub fn params(&self) -> &LimiterParams {
         &self.params
@@ -405,6 +438,39 @@ mod tests {
         assert_eq!(l[0], P.lo_m);
         assert_eq!(l[1], P.hi_m);
         assert!((l[2] - 0.5 * (P.lo_m + P.hi_m)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_seeded_moving_leg_goes_on_at_its_speed_and_stops_inside_the_limits() {
+        let mut lim = Limiter::new(P, [3.0; 6]);
+        // Moving down at 0.5 m/s; one leg seeded at 9 m/s towards the top (clamped).
+        lim.seed(
+            [3.5, 3.5, 3.5, 3.5, 3.5, 4.12],
+            [-0.5, -0.5, -0.5, -0.5, -0.5, 9.0],
+        );
+        let v = lim.velocities();
+        assert_eq!(v[0], -0.5);
+        assert!(v[5] >= 0.0 && v[5] <= stopping_speed(P.hi_m - 4.12, P.accel_limit_mps2, P.dt_s));
+        let mut prev = LegState {
+            position_m: 3.5,
+            velocity_mps: -0.5,
+        };
+        // The first step continues the motion (no step to rest): a·dt at most.
+        let mut ticks = 0;
+        while !lim.at_rest() {
+            let (out, rep) = lim.step_stop();
+            assert!(!rep.fallback);
+            let now = LegState {
+                position_m: out[0],
+                velocity_mps: lim.velocities()[0],
+            };
+            check_step(&P, prev, now);
+            prev = now;
+            ticks += 1;
+            assert!(ticks < 100);
+        }
+        // 0.5 m/s at 5.884 m/s² stops in 0.085 s over 21 mm.
+        assert!((prev.position_m - (3.5 - 0.25 / (2.0 * P.accel_limit_mps2))).abs() < 2e-3);
     }
 
     #[test]

@@ -6,7 +6,17 @@
 //!     ▲                   │ park                  │ park                   │ park
 //!     └──(park_s)── Parking ◀─────────────────────┴────────────────────────┘
 //!   any state ──fault──▶ Fault (latched; the base parks under control) ──reset-fault──▶ Parked
+//!
+//!   Unparked ──feedback: found at park──▶ Parked ──feedback lost──▶ Unparked
+//!   Unparked ──engage──▶ Engaging          Unparked ──park──▶ Parking
 //! ```
+//!
+//! The supervisor starts in Unparked: nothing is known of the base until the driver's
+//! feedback has seeded the engine (issue 14 item 1, [`crate::seed`]). A base found at park
+//! (every measured length within [`PARK_TOLERANCE_M`] of the park lengths) is Parked; one
+//! found away from park stays Unparked, at rest where it was found, until the operator's
+//! `park` (down to park) or `engage` (up to neutral) moves it — nothing moves it on its own,
+//! not even a shutdown. A fault's reset ends in Parked or Unparked by the same rule.
 //!
 //! Moves between poses (engage rise, park return, the park after a fault) follow the quintic
 //! minimum-jerk profile `s(τ) = 10τ³ − 15τ⁴ + 6τ⁵`, which starts and ends at rest, so the
@@ -17,6 +27,10 @@
 //! ring with its reason.
 
 use motiond_core::Pose;
+
+/// A base is "at park" when every measured length is within this of its park length, m
+/// (the limiter then closes the difference, within its limits).
+pub const PARK_TOLERANCE_M: f64 = 3e-3;
 
 /// The supervisor's states: the protocol's [`MotionState`](motiond_protocol::MotionState)
 /// (Parked, Engaging, Engaged, Hold, Parking, Fault), so the driver packet, status and log
@@ -164,6 +178,15 @@ pub enum Reason {
     EngageComplete,
     ParkComplete,
     Fault(FaultCause),
+    /// The driver's feedback seeded the engine: the base was found at park, or away from it
+    /// (the worst leg's distance from its park length, mm).
+    Found {
+        at_park: bool,
+        away_mm: u32,
+    },
+    /// No fresh feedback while at rest: the engine stopped commanding and waits for the
+    /// driver to seed it again.
+    FeedbackLost,
 }
 
 impl std::fmt::Display for Reason {
@@ -173,6 +196,18 @@ impl std::fmt::Display for Reason {
             Reason::EngageComplete => write!(f, "engage complete"),
             Reason::ParkComplete => write!(f, "park complete"),
             Reason::Fault(c) => write!(f, "fault: {c}"),
+            Reason::Found { at_park: true, .. } => {
+                write!(f, "driver feedback: the base was found at park")
+            }
+            Reason::Found { away_mm, .. } => write!(
+                f,
+                "driver feedback: the base was found {away_mm} mm away from park and stays \
+                 there; `park` or `engage` moves it"
+            ),
+            Reason::FeedbackLost => write!(
+                f,
+                "driver feedback lost at rest: no command until the driver answers again"
+            ),
         }
     }
 }
@@ -275,6 +310,9 @@ pub struct Health {
     pub overrun_streak: u64,
     /// Fault bits of the latest feedback.
     pub driver_fault_bits: u32,
+    /// Per-leg following-error thresholds, m (velocity-aware, [`crate::following`]); a
+    /// value below `following_error_m` (e.g. the default 0) means `following_error_m`.
+    pub following_threshold_m: [f64; 6],
 }
 
 /// What the base should do this tick.
@@ -318,11 +356,12 @@ pub struct Supervisor {
 }
 
 impl Supervisor {
-    /// A supervisor at rest on the park pose.
+    /// A supervisor in Unparked, holding the park pose as a placeholder until the driver's
+    /// feedback says where the base is ([`Supervisor::found`]).
     pub fn new(params: SupervisorParams) -> Supervisor {
         Supervisor {
             params,
-            state: State::Parked,
+            state: State::Unparked,
             fault: None,
             motion: Motion::Still(params.park_pose),
             last_target: params.park_pose,
@@ -349,6 +388,51 @@ impl Supervisor {
     /// Whether the base is at rest on the park pose (parked, or a fault whose park finished).
     pub fn is_parked(&self) -> bool {
         matches!(self.motion, Motion::Still(_))
+    }
+
+    /// Whether the base is held (or being brought to rest) on the park pose itself.
+    pub fn at_park(&self) -> bool {
+        matches!(self.motion, Motion::Still(p) if p == self.params.park_pose)
+    }
+
+    /// While at rest (parked, unparked, or a fault whose park finished): hold `pose`, the
+    /// pose of the commands now (while the engine brings a seeded, moving base to rest).
+    pub fn hold_at(&mut self, pose: Pose) {
+        if self.is_parked() {
+            self.motion = Motion::Still(pose);
+            self.last_target = pose;
+        }
+    }
+
+    /// The driver's feedback seeded the engine and the base came to rest at `pose`: Parked
+    /// when `at_park` (the park pose is then held), otherwise Unparked at `pose`; a fault
+    /// stays latched. The finding is logged as a transition (also when the state stays).
+    pub fn found(&mut self, tick: u64, pose: Pose, at_park: bool, away_mm: u32) {
+        if !self.is_parked() {
+            return;
+        }
+        let hold = if at_park { self.params.park_pose } else { pose };
+        self.motion = Motion::Still(hold);
+        self.last_target = hold;
+        let to = match self.state {
+            State::Fault => State::Fault,
+            _ if at_park => State::Parked,
+            _ => State::Unparked,
+        };
+        self.log
+            .push(tick, self.state, to, Reason::Found { at_park, away_mm });
+        self.state = to;
+    }
+
+    /// Feedback lost while at rest: Parked becomes Unparked (nothing is known any more); a
+    /// fault stays latched.
+    pub fn lost(&mut self, tick: u64) {
+        let to = match self.state {
+            State::Parked => State::Unparked,
+            s => s,
+        };
+        self.log.push(tick, self.state, to, Reason::FeedbackLost);
+        self.state = to;
     }
 
     /// Whether the washout cue is in use (engaged or hold).
@@ -383,7 +467,7 @@ impl Supervisor {
         use State::*;
         let p = self.params;
         match (cmd, self.state) {
-            (Command::Engage, Parked | Parking) => {
+            (Command::Engage, Parked | Parking | Unparked) => {
                 if !feedback_fresh {
                     return Err(Rejection::NoFeedback);
                 }
@@ -397,7 +481,16 @@ impl Supervisor {
                 self.go(tick, Parking, Reason::Command(cmd));
                 Ok(())
             }
-            (Command::Park | Command::Shutdown, Parked | Parking | Fault) => Ok(()),
+            (Command::Park, Unparked) => {
+                if !feedback_fresh {
+                    return Err(Rejection::NoFeedback);
+                }
+                self.ramp(tick, p.park_pose, p.park_ticks);
+                self.go(tick, Parking, Reason::Command(cmd));
+                Ok(())
+            }
+            // A base away from park is moved only by the operator's park or engage.
+            (Command::Park | Command::Shutdown, Parked | Parking | Fault | Unparked) => Ok(()),
             (Command::Hold, Engaged) => {
                 self.go(tick, Hold, Reason::Command(cmd));
                 Ok(())
@@ -413,7 +506,8 @@ impl Supervisor {
                 }
                 self.fault = None;
                 self.following_since = None;
-                self.go(tick, Parked, Reason::Command(cmd));
+                let to = if self.at_park() { Parked } else { Unparked };
+                self.go(tick, to, Reason::Command(cmd));
                 Ok(())
             }
             (Command::ResetFault, _) => Ok(()),
@@ -474,10 +568,23 @@ impl Supervisor {
                     cause = Some(FaultCause::InverseFailure);
                 }
                 if cause.is_none() && h.feedback_new {
+                    // The leg furthest beyond its own threshold (velocity-aware).
                     let worst = (0..6)
-                        .map(|i| ((meas[i] - h.commanded_lengths_m[i]).abs(), i))
-                        .fold((0.0f64, 0usize), |a, b| if b.0 > a.0 { b } else { a });
-                    if moving && worst.0 > p.following_error_m {
+                        .map(|i| {
+                            let limit = h.following_threshold_m[i].max(p.following_error_m);
+                            ((meas[i] - h.commanded_lengths_m[i]).abs() - limit, i)
+                        })
+                        .fold(
+                            (f64::NEG_INFINITY, 0usize),
+                            |a, b| {
+                                if b.0 > a.0 {
+                                    b
+                                } else {
+                                    a
+                                }
+                            },
+                        );
+                    if moving && worst.0 > 0.0 {
                         let since = *self.following_since.get_or_insert(tick);
                         if tick.saturating_sub(since) > p.following_error_ticks {
                             cause = Some(FaultCause::FollowingError {

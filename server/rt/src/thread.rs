@@ -391,7 +391,8 @@ impl Runner<'_> {
             feedback: self.feedback,
             overrun_streak: self.overrun_streak,
         });
-        if !self.sink.send(&out.command) {
+        // Nothing leaves before the driver's feedback has seeded the engine (issue 14 item 1).
+        if out.send && !self.sink.send(&out.command) {
             self.send_failures += 1;
         }
         let sent = now_ns();

@@ -45,17 +45,19 @@ pub struct ServoBase {
 }
 
 impl ServoBase {
-    /// A base of `geometry` at rest on its park pose, its servo model ticked `substeps`
-    /// (≥ 1) times per engine tick at `rate_hz`.
+    /// A base of `geometry` at rest at `rest` (the engine's park lengths, so that the engine
+    /// finds it parked), its servo model ticked `substeps` (≥ 1) times per engine tick at
+    /// `rate_hz`.
     pub fn new(
         geometry: &Geometry,
         servo: &ServoParams,
         rate_hz: f64,
         substeps: usize,
+        rest: [f64; 6],
     ) -> Result<ServoBase, ServoError> {
         let substeps = substeps.max(1);
         Ok(ServoBase {
-            base: SimBase::new(geometry, servo, rate_hz * substeps as f64)?,
+            base: SimBase::resting_at(geometry, servo, rate_hz * substeps as f64, rest)?,
             substeps,
         })
     }
@@ -93,9 +95,15 @@ pub struct Rig<B: SimulatedBase> {
 
 /// The clock of tick 0, ns (ages are differences; any origin would do).
 const EPOCH_NS: u64 = 1_000_000_000;
+/// [`Rig::new`] gives the engine at most this many ticks to be seeded.
+pub const MAX_SEED_TICKS: u64 = 1000;
 
 impl<B: SimulatedBase> Rig<B> {
-    /// The engine at rest on its park pose and the base answering its first command.
+    /// The engine and the base, ticked (without host samples) until the base's feedback has
+    /// seeded the engine and the commands have come to rest (a few ticks; at most
+    /// [`MAX_SEED_TICKS`]), as the daemon does before it sends its first command. The base
+    /// answers every command the engine computes, sent or not (unsent ones are the engine's
+    /// hold of its initial lengths, where a base built at the park lengths rests).
     pub fn new(engine: Engine, base: B) -> Rig<B> {
         let period_ns = (1e9 / engine.params().rate_hz).round().max(1.0) as u64;
         let mut rig = Rig {
@@ -114,6 +122,9 @@ impl<B: SimulatedBase> Rig<B> {
             state: rig.engine.supervisor().state(),
         };
         rig.answer(&park, EPOCH_NS);
+        while !rig.engine.is_commanding() && rig.tick < MAX_SEED_TICKS {
+            rig.tick(None);
+        }
         rig
     }
 
@@ -208,8 +219,12 @@ mod tests {
         let params = EngineParams::example();
         let geometry = params.geometry.clone();
         let engine = Engine::new(params).unwrap();
-        let base = ServoBase::new(&geometry, &ServoParams::default(), 500.0, 2).unwrap();
+        let park = motiond_core::kinematics::lengths(&geometry, &params_park());
+        let base = ServoBase::new(&geometry, &ServoParams::default(), 500.0, 2, park).unwrap();
         let mut rig = Rig::new(engine, base);
+        assert_eq!(rig.engine().supervisor().state(), State::Parked);
+        let t0 = rig.time_s();
+        assert!(t0 > 0.0 && t0 < 0.05, "seeded after {t0} s");
         rig.tick(None);
         rig.command(Command::Engage).unwrap();
         let level = AircraftState::level();
@@ -237,6 +252,10 @@ mod tests {
         }
         assert_eq!(rig.engine().supervisor().state(), State::Parked);
         assert!(rig.engine().settled());
-        assert!((rig.time_s() - 5201.0 / 500.0).abs() < 1e-12);
+        assert!((rig.time_s() - t0 - 5201.0 / 500.0).abs() < 1e-12);
+    }
+
+    fn params_park() -> motiond_core::Pose {
+        EngineParams::example().park_pose()
     }
 }

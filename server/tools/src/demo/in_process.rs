@@ -115,6 +115,7 @@ pub fn fly(
         &opts.servo,
         params.rate_hz,
         opts.servo_substeps,
+        motiond_core::kinematics::lengths(&params.geometry, &params.park_pose()),
     )?;
     let h = params.dt_s();
     let mut l = Loop {
