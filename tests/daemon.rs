@@ -505,6 +505,7 @@ fn engage_fly_park_and_sigterm_exits_zero() {
     assert_eq!(
         reasons,
         [
+            "driver feedback: the base was found at park",
             "command engage",
             "engage complete",
             "command park",

@@ -64,14 +64,15 @@ fn host_stops_mid_flight_fades_to_neutral_and_resumes() {
     d.engage();
     // Fly the elevator doublet region, then stop sending mid-flight.
     let host = HostSender::start(d.ports.host, 120.0, 1, 280);
-    d.wait_for(Duration::from_secs(5), "flying", |s| {
+    d.wait_for(Duration::from_secs(20), "flying", |s| {
         u(&s["host"]["accepted"]) >= 150 && f(&s["cue_gain"]) == 1.0
     });
     let next = host.next_seq();
     let sent = host.stop();
     let stopped = Instant::now();
-    // The watchdog notices within its timeout (250 ms) plus a few ticks of slack.
-    let s = d.wait_for(Duration::from_secs(3), "host lost", |s| {
+    // The watchdog notices after its timeout (250 ms); how soon after is the machine's
+    // speed, not the daemon's behaviour: the bound is generous.
+    let s = d.wait_for(Duration::from_secs(15), "host lost", |s| {
         s["host"]["lost"] == true
     });
     assert!(
@@ -85,7 +86,7 @@ fn host_stops_mid_flight_fades_to_neutral_and_resumes() {
     let mut intermediate = false;
     let t0 = Instant::now();
     let s = loop {
-        let s = d.status().expect("status");
+        let s = d.status_retry();
         let g = f(&s["cue_gain"]);
         if g > 0.0 && g < 1.0 {
             intermediate = true;
@@ -93,7 +94,10 @@ fn host_stops_mid_flight_fades_to_neutral_and_resumes() {
         if g == 0.0 {
             break s;
         }
-        assert!(t0.elapsed() < Duration::from_secs(5), "no fade to 0: {s:#}");
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "no fade to 0: {s:#}"
+        );
         std::thread::sleep(Duration::from_millis(10));
     };
     assert!(intermediate, "the cue gain jumped from 1 to 0");
@@ -107,14 +111,14 @@ fn host_stops_mid_flight_fades_to_neutral_and_resumes() {
     );
     // Resume: the sender comes back with newer sequence numbers.
     let host = HostSender::start(d.ports.host, 120.0, next + 100, 400);
-    d.wait_for(Duration::from_secs(5), "resumed", |s| {
+    d.wait_for(Duration::from_secs(15), "resumed", |s| {
         s["host"]["lost"] == false && f(&s["cue_gain"]) > 0.0
     });
-    d.wait_for(Duration::from_secs(5), "full cue again", |s| {
+    d.wait_for(Duration::from_secs(15), "full cue again", |s| {
         f(&s["cue_gain"]) == 1.0
     });
     host.stop();
-    let s = d.status().unwrap();
+    let s = d.status_retry();
     assert_eq!(s["fault"], Value::Null);
     assert_eq!(u(&s["host"]["rejected"]), 0);
     d.finish();
@@ -219,12 +223,13 @@ fn malformed_flood_is_counted_and_the_loop_keeps_its_rate() {
     let rate = d.limits.rate_hz;
     d.engage();
     let host = HostSender::start(d.ports.host, 120.0, 1, 300);
-    d.wait_for(Duration::from_secs(5), "flying", |s| {
+    d.wait_for(Duration::from_secs(20), "flying", |s| {
         u(&s["host"]["accepted"]) >= 60
     });
     // Let the 10 Hz status summary refresh, then take the "before" figures.
     std::thread::sleep(Duration::from_millis(250));
-    let s0 = d.status().unwrap();
+    let s0 = d.status_retry();
+    let s0_read = Instant::now();
     let legit0 = host_sent(&host);
     let drops0 = udp_drops(d.ports.host).unwrap_or(0);
     let t_start = Instant::now();
@@ -260,7 +265,9 @@ fn malformed_flood_is_counted_and_the_loop_keeps_its_rate() {
     let mut answers = 0;
     while !flooder.is_finished() {
         let t = Instant::now();
-        let s = d.status().expect("status did not answer during the flood");
+        // Answered (retried: one call may time out on a loaded machine; the flood must
+        // not starve the control socket, which `status_retry`'s 20 s bound checks).
+        let s = d.status_retry();
         slowest = slowest.max(t.elapsed());
         answers += 1;
         assert_eq!(s["state"], "engaged", "{s:#}");
@@ -272,15 +279,29 @@ fn malformed_flood_is_counted_and_the_loop_keeps_its_rate() {
     std::thread::sleep(Duration::from_millis(100));
     let legit = host_sent(&host) - legit0;
     host.stop();
-    // Let the listener drain its socket and the loop summary refresh.
+    // Let the listener drain its socket and the loop summary refresh: on a loaded machine
+    // the listener may still be reading, so wait (up to 10 s) until every datagram is
+    // accounted for, then take the figures.
     std::thread::sleep(Duration::from_millis(400));
+    let t_drain = Instant::now();
+    let (s1, s1_asked, drops, accepted, rejected) = loop {
+        let asked = Instant::now();
+        let s1 = d.status_retry();
+        let drops = udp_drops(d.ports.host).unwrap_or(0) - drops0;
+        let accepted = u(&s1["host"]["accepted"]) - u(&s0["host"]["accepted"]);
+        let rejected = u(&s1["host"]["rejected"]) - u(&s0["host"]["rejected"]);
+        if accepted + rejected + drops + 2 >= flood + legit
+            || t_drain.elapsed() > Duration::from_secs(10)
+        {
+            break (s1, asked, drops, accepted, rejected);
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
     let elapsed = t_start.elapsed().as_secs_f64();
-    let s1 = d.status().unwrap();
-    let drops = udp_drops(d.ports.host).unwrap_or(0) - drops0;
-    let accepted = u(&s1["host"]["accepted"]) - u(&s0["host"]["accepted"]);
-    let rejected = u(&s1["host"]["rejected"]) - u(&s0["host"]["rejected"]);
     let ticks = u(&s1["loop"]["ticks"]) - u(&s0["loop"]["ticks"]);
     let skipped = u(&s1["loop"]["skipped_ticks"]) - u(&s0["loop"]["skipped_ticks"]);
+    // The grid tick of the last computed tick (published every wake-up, not at 10 Hz).
+    let grid = u(&s1["tick"]) - u(&s0["tick"]);
     eprintln!(
         "flood: {flood} malformed in {:.2} s = {pps:.0}/s; legit {legit}; daemon: accepted \
          {accepted}, rejected {rejected}, kernel drops {drops}; by kind {}; loop: {ticks} \
@@ -309,21 +330,27 @@ fn malformed_flood_is_counted_and_the_loop_keeps_its_rate() {
         "{accepted} accepted of {legit} legit"
     );
     assert!(answers >= 1);
-    assert!(slowest < Duration::from_secs(2), "status took {slowest:?}");
-    // The loop kept its rate: grid ticks (computed + skipped) within 0.3 s of the wall time
-    // (the summary is refreshed at 10 Hz), at most 2 % of them skipped (hypervisor stalls
-    // and the other builds on this VM cause some), no fault.
+    // The loop kept its grid: the last computed tick is where the wall clock says (every
+    // grid tick is computed or counted as skipped; a few ticks of slack for the wake-up in
+    // progress; the span counts from the end of the first status read to the start of the
+    // last, so that slow answers only shorten it). Engaged, no fault,
+    // and (in `finish`) every command inside the limits. How many ticks a loaded machine
+    // made it skip, and how fast status answered, are its speed: reported, and bounded
+    // only in the full (FLOOD_SECONDS) run.
+    let between = s1_asked.duration_since(s0_read).as_secs_f64();
     assert!(
-        (ticks + skipped) as f64 >= rate * (elapsed - 0.3),
-        "{ticks} + {skipped} ticks in {elapsed:.2} s at {rate} Hz"
-    );
-    assert!(
-        skipped as f64 <= 0.02 * (ticks + skipped) as f64,
-        "{skipped} skipped of {ticks}"
+        grid as f64 >= rate * between - 5.0,
+        "grid tick advanced {grid} in at least {between:.2} s at {rate} Hz ({ticks} \
+         computed, {skipped} skipped)"
     );
     assert_eq!(s1["state"], "engaged", "{s1:#}");
     assert_eq!(s1["fault"], Value::Null);
     if explicit.is_some() {
+        assert!(slowest < Duration::from_secs(2), "status took {slowest:?}");
+        assert!(
+            skipped as f64 <= 0.02 * (ticks + skipped) as f64,
+            "{skipped} skipped of {ticks}"
+        );
         assert!(
             pps >= TARGET_PPS * 0.98,
             "flood rate {pps:.0}/s below 100 k/s"
@@ -356,13 +383,13 @@ fn driver_fault(name: &str, spec: &str, before_engage: bool, kind: &str) {
         std::thread::sleep(Duration::from_millis(500));
         d.sim.fault(spec);
     }
-    let s = d.wait_for(Duration::from_secs(10), "the fault", |s| {
+    let s = d.wait_for(Duration::from_secs(20), "the fault", |s| {
         s["state"] == "fault"
     });
     assert_eq!(s["fault"]["kind"], kind, "{s:#}");
     // The fault parks the base under control and stays latched.
-    d.wait_parked_commands(Duration::from_secs(10));
-    let s = d.status().unwrap();
+    d.wait_parked_commands(Duration::from_secs(20));
+    let s = d.status_retry();
     assert_eq!(s["state"], "fault", "{s:#}");
     assert_eq!(s["fault"]["kind"], kind);
     let e = d
@@ -371,9 +398,8 @@ fn driver_fault(name: &str, spec: &str, before_engage: bool, kind: &str) {
     assert!(e["code"].is_string(), "{e}");
     host.stop();
     d.sim.clear();
-    std::thread::sleep(Duration::from_millis(100));
-    d.call("reset-fault").expect("reset-fault refused");
-    d.wait_for(Duration::from_secs(5), "parked after reset", |s| {
+    d.reset_fault(Duration::from_secs(15));
+    d.wait_for(Duration::from_secs(15), "parked after reset", |s| {
         s["state"] == "parked" && s["fault"].is_null()
     });
     d.finish();

@@ -1021,3 +1021,99 @@ fn item1_a_daemon_restarted_mid_flight_starts_where_the_base_is_and_parks_only_o
     assert!(d.tap.at_park(&d.limits));
     d.finish();
 }
+
+// ---------------------------------------------------------------------------------------
+// Item 14: the following-error threshold allows the servo's lag at the velocity limit
+// ---------------------------------------------------------------------------------------
+
+/// Engage and park in 1 s each (minimum-jerk peak 1.1 m/s for the ≈ 0.6 m rise: the limiter
+/// holds the legs at 0.61 m/s for most of it, where the simulated servo lags ≈ 53 mm) with
+/// the default 50 mm / 250 ms threshold and `following_lag_s` as given; the fault, if any,
+/// and the largest commanded speed.
+fn saturated_engage_and_park(name: &str, lag_s: f64) -> (Value, f64) {
+    let d = Daemon::start(
+        name,
+        &Settings {
+            engage_s: 1.0,
+            park_s: 1.0,
+            following_error_ms: 250,
+            extra: String::new(),
+            ..Settings::default()
+        }
+        .with_safety(&format!("following_lag_s = {lag_s:?}")),
+    );
+    d.call("engage").expect("engage refused");
+    let s = d.wait_for(Duration::from_secs(15), "engaged or a fault", |s| {
+        s["state"] == "engaged" || s["state"] == "fault"
+    });
+    if s["state"] == "engaged" {
+        d.call("park").expect("park refused");
+    }
+    let s = d.wait_for(Duration::from_secs(15), "parked or a fault", |s| {
+        s["state"] == "parked" || s["state"] == "fault"
+    });
+    let (_, v, _) = check_time_axis(&d.tap.commands(), &d.limits);
+    let fault = s["fault"].clone();
+    if fault.is_null() {
+        d.finish();
+    }
+    (fault, v)
+}
+
+#[test]
+fn item14_a_stream_at_the_velocity_limit_is_no_following_error_and_a_frozen_base_still_is() {
+    // The default (velocity-aware, 0.1 s): no fault, though the legs ran at the limit.
+    let (fault, v) = saturated_engage_and_park("lag-aware", 0.1);
+    assert!(v >= 0.6, "the limiter was not saturated: {v} m/s");
+    assert!(
+        fault.is_null(),
+        "a healthy servo lagging at 0.61 m/s faulted: {fault}"
+    );
+    // The fixed 50 mm threshold of before (following_lag_s = 0) trips on the same stream.
+    let (fault, _) = saturated_engage_and_park("lag-fixed", 0.0);
+    assert_eq!(fault["kind"], "following_error", "{fault}");
+
+    // A frozen base still faults: frozen at park, engaged. The threshold at 0.61 m/s is
+    // 50 mm + 0.1 s × 0.61 m/s = 111 mm, which the command passes ≈ 0.35 s into the 1 s
+    // ramp; 250 ms later the fault: within 0.75 s of the engage, on the daemon's clock.
+    let d = Daemon::start(
+        "lag-frozen",
+        &Settings {
+            engage_s: 1.0,
+            park_s: 1.0,
+            following_error_ms: 250,
+            ..Settings::default()
+        },
+    );
+    d.sim.fault("freeze");
+    std::thread::sleep(Duration::from_millis(50));
+    d.call("engage").expect("engage refused");
+    let s = d.wait_for(Duration::from_secs(10), "the fault", |s| {
+        s["state"] == "fault"
+    });
+    assert_eq!(s["fault"]["kind"], "following_error", "{s:#}");
+    let at = |to: &str| {
+        s["transitions"]
+            .as_array()
+            .and_then(|t| t.iter().rev().find(|t| t["to"] == to))
+            .map(|t| t["at_s"].as_f64().unwrap_or(f64::NAN))
+            .unwrap_or(f64::NAN)
+    };
+    let after = at("fault") - at("engaging");
+    eprintln!("frozen base: following-error fault {after:.3} s after the engage");
+    assert!(after > 0.25 && after <= 0.75, "{after} s: {s:#}");
+    d.wait_parked_commands(Duration::from_secs(10));
+    d.sim.clear();
+    let t0 = Instant::now();
+    while let Err(e) = d.call("reset-fault") {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "reset-fault refused: {e}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    d.wait_for(Duration::from_secs(10), "parked after reset", |s| {
+        s["state"] == "parked"
+    });
+    d.finish();
+}

@@ -429,6 +429,8 @@ pub struct Settings {
     /// `safety.stall_fault_ms`: looser than the 100 ms default, so that a busy machine's
     /// stalls do not fault tests that are not about stalls.
     pub stall_fault_ms: u32,
+    /// Extra keys of the template's `[safety]` section.
+    pub safety_extra: String,
 }
 
 impl Default for Settings {
@@ -457,7 +459,16 @@ impl Default for Settings {
             control_extra: String::new(),
             token: String::new(),
             stall_fault_ms: 2000,
+            safety_extra: String::new(),
         }
+    }
+}
+
+impl Settings {
+    /// These settings with `keys` (TOML lines) added to the `[safety]` section.
+    pub fn with_safety(mut self, keys: &str) -> Settings {
+        self.safety_extra = keys.to_string();
+        self
     }
 }
 
@@ -514,6 +525,7 @@ engage_s = {engage:?}
 park_s = {park:?}
 following_error_ms = {fem}
 stall_fault_ms = {stall}
+{safety_extra}
 
 [control]
 bind = "127.0.0.1:{control}"
@@ -546,6 +558,7 @@ park_timeout_s = 10.0
         maxl = s.max_line_bytes,
         socket = p.socket_path().display().to_string(),
         control_extra = s.control_extra,
+        safety_extra = s.safety_extra,
         token = s.token,
         extra = s.extra,
     )
@@ -672,6 +685,36 @@ impl Daemon {
     /// The status, if the daemon answers.
     pub fn status(&self) -> Option<Value> {
         self.call("status").ok()
+    }
+
+    /// The status, retried for up to 20 s (a loaded 2-core machine can make one call time
+    /// out; the daemon answering at all is what the tests assert, not how fast).
+    pub fn status_retry(&self) -> Value {
+        let t0 = Instant::now();
+        loop {
+            match self.call("status") {
+                Ok(s) => return s,
+                Err(e) if t0.elapsed() > Duration::from_secs(20) => {
+                    panic!("status did not answer for 20 s: {e}\nlog:\n{}", self.log())
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(50)),
+            }
+        }
+    }
+
+    /// `reset-fault`, retried for up to `timeout`: it is refused while any check fails at
+    /// that tick (an overrun on a busy machine is "the cause still present"), and until the
+    /// driver's feedback has seeded the engine again after a loss.
+    pub fn reset_fault(&self, timeout: Duration) {
+        let t0 = Instant::now();
+        while let Err(e) = self.call("reset-fault") {
+            assert!(
+                t0.elapsed() < timeout,
+                "reset-fault refused: {e}\n{}",
+                self.log()
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
     }
 
     /// Poll the status until `f` holds; panics after `timeout` with the last status and log.

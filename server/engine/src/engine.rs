@@ -213,7 +213,7 @@ impl Engine {
             acks_next: 0,
             last_tick: 0,
             last_now_ns: None,
-            seed: FeedbackSeed::new(params.measured_range_m()),
+            seed: FeedbackSeed::new(params.measured_range_m(), (1e9 / params.rate_hz) as u64),
             live: false,
             stopping: false,
             following: FollowingBound::new(

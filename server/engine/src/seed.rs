@@ -21,7 +21,8 @@ use crate::messages::FeedbackInput;
 pub const SEED_MIN_SAMPLES: usize = 3;
 /// Their arrival times span at least this much, ns (6 ms: four packets of a 500 Hz driver).
 pub const SEED_MIN_SPAN_NS: u64 = 6_000_000;
-/// Packets older than this before the newest are left out of the fit, ns.
+/// Packets older than this before the newest are left out of the fit, ns (or older than
+/// [`SEED_MIN_SAMPLES`] + 1 engine ticks on a slow engine, which sees one packet a tick).
 pub const SEED_WINDOW_NS: u64 = 40_000_000;
 /// Packets kept for the fit.
 const RING: usize = 16;
@@ -45,17 +46,20 @@ pub struct FeedbackSeed {
     next: usize,
     last_count: u64,
     range_m: (f64, f64),
+    window_ns: u64,
 }
 
 impl FeedbackSeed {
-    /// An empty estimator accepting measured lengths inside `range_m`.
-    pub fn new(range_m: (f64, f64)) -> FeedbackSeed {
+    /// An empty estimator accepting measured lengths inside `range_m`, for an engine
+    /// ticking every `tick_ns`.
+    pub fn new(range_m: (f64, f64), tick_ns: u64) -> FeedbackSeed {
         FeedbackSeed {
             ring: [(0, [0.0; 6]); RING],
             len: 0,
             next: 0,
             last_count: 0,
             range_m,
+            window_ns: SEED_WINDOW_NS.max(tick_ns.saturating_mul(SEED_MIN_SAMPLES as u64 + 1)),
         }
     }
 
@@ -100,9 +104,10 @@ impl FeedbackSeed {
     fn recent(&self) -> impl Iterator<Item = &(u64, [f64; 6])> {
         let newest = (self.next + RING - 1) % RING;
         let t_newest = self.ring[newest].0;
+        let window = self.window_ns;
         (0..self.len)
             .map(move |k| &self.ring[(newest + RING - k) % RING])
-            .take_while(move |(t, _)| t_newest.saturating_sub(*t) <= SEED_WINDOW_NS)
+            .take_while(move |(t, _)| t_newest.saturating_sub(*t) <= window)
     }
 
     /// The least-squares line of each leg over the window, evaluated at `now_ns`.
@@ -169,7 +174,7 @@ mod tests {
 
     #[test]
     fn no_seed_before_enough_packets_over_enough_time() {
-        let mut s = FeedbackSeed::new(RANGE);
+        let mut s = FeedbackSeed::new(RANGE, 2_000_000);
         assert_eq!(s.observe(None, 0, TIMEOUT), None);
         for k in 0..3u64 {
             let fb = packet(k + 1, 1_000_000_000 + k * 2_000_000, 3.0);
@@ -188,7 +193,7 @@ mod tests {
 
     #[test]
     fn an_invalid_packet_starts_the_run_again() {
-        let mut s = FeedbackSeed::new(RANGE);
+        let mut s = FeedbackSeed::new(RANGE, 2_000_000);
         for k in 0..4u64 {
             let l = if k == 2 { f64::NAN } else { 3.0 };
             let fb = packet(k + 1, 1_000_000_000 + k * 2_000_000, l);
@@ -196,6 +201,19 @@ mod tests {
         }
         let fb = packet(9, 1_009_000_000, 9.0);
         assert_eq!(s.observe(Some(&fb), fb.arrival_ns, TIMEOUT), None);
+    }
+
+    #[test]
+    fn a_slow_engine_seeds_from_one_packet_a_tick() {
+        // 30 Hz: the engine sees one packet every 33 ms.
+        let mut s = FeedbackSeed::new(RANGE, 33_333_333);
+        let seeds: Vec<bool> = (0..3u64)
+            .map(|k| {
+                let fb = packet(k + 1, 1_000_000_000 + k * 33_333_333, 3.0);
+                s.observe(Some(&fb), fb.arrival_ns, TIMEOUT).is_some()
+            })
+            .collect();
+        assert_eq!(seeds, [false, false, true]);
     }
 
     proptest! {
@@ -208,7 +226,7 @@ mod tests {
             noise in proptest::collection::vec(-1e-4f64..1e-4, 20),
             jitter in proptest::collection::vec(0u64..200_000, 20),
         ) {
-            let mut s = FeedbackSeed::new(RANGE);
+            let mut s = FeedbackSeed::new(RANGE, 2_000_000);
             let mut seed = None;
             let mut k = 0;
             let mut now = 0;

@@ -106,7 +106,11 @@ fn run_check(
         opted_in: false,
         probe: Arc::new(AtomicBool::new(false)),
         ticks: Arc::new(AtomicU64::new(0)),
-        lengths: Arc::new(std::array::from_fn(|_| AtomicU64::new(0))),
+        // The base rests at the engine's park lengths: the feeder reports them before the
+        // first command (the engine sends nothing before feedback seeds it).
+        lengths: Arc::new(std::array::from_fn(|i| {
+            AtomicU64::new(engine.limiter().positions()[i].to_bits())
+        })),
     };
     let watch = Watch {
         probe: Arc::clone(&sink.probe),
