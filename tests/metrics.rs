@@ -144,7 +144,7 @@ fn a_scrape_reports_state_counters_and_loop_histograms() {
         .iter()
         .filter(|(k, _)| k.starts_with("motiond_state{"))
         .collect();
-    assert_eq!(states.len(), 6, "{states:?}");
+    assert_eq!(states.len(), 7, "{states:?}");
     assert_eq!(states.iter().map(|(_, v)| **v).sum::<f64>(), 1.0);
     assert_eq!(sample(&m, "motiond_state{state=\"engaged\"}"), 1.0);
     assert!(

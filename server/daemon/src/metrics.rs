@@ -60,14 +60,7 @@ use crate::telemetry::{Reading, Telemetry};
 const CONTENT: &str = "application/openmetrics-text; version=1.0.0; charset=utf-8";
 
 /// Every state, for the `motiond_state` gauge (one series each).
-const STATES: [State; 6] = [
-    State::Parked,
-    State::Engaging,
-    State::Engaged,
-    State::Hold,
-    State::Parking,
-    State::Fault,
-];
+const STATES: [State; 7] = State::ALL;
 
 /// The collector: reads the telemetry on each scrape.
 #[derive(Clone)]
