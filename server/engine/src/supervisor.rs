@@ -849,6 +849,55 @@ mod tests {
     }
 
     #[test]
+    fn a_base_found_away_stays_unparked_until_park_or_engage() {
+        let mut s = Supervisor::new(params());
+        assert_eq!(s.state(), State::Unparked);
+        assert_eq!(
+            s.command(0, Command::Park, false),
+            Err(Rejection::NoFeedback)
+        );
+        assert_eq!(
+            s.command(0, Command::Engage, false),
+            Err(Rejection::NoFeedback)
+        );
+        let away = Pose {
+            z: 0.4,
+            ..Pose::NEUTRAL
+        };
+        s.found(1, away, false, 300);
+        assert_eq!(s.state(), State::Unparked);
+        assert_eq!(s.target(2, &Pose::NEUTRAL), away);
+        assert!(!s.at_park());
+        s.command(3, Command::Shutdown, true).unwrap();
+        assert_eq!(s.state(), State::Unparked, "a shutdown does not move it");
+        s.command(3, Command::Park, true).unwrap();
+        assert_eq!(s.state(), State::Parking);
+        // The park starts where the base was found: no step.
+        assert_eq!(s.target(3, &Pose::NEUTRAL), away);
+        for k in 4..=103 {
+            s.target(k, &Pose::NEUTRAL);
+        }
+        s.settled(104, true);
+        assert_eq!(s.state(), State::Parked);
+        assert!(s.at_park());
+        s.lost(105);
+        assert_eq!(s.state(), State::Unparked);
+        s.found(106, params().park_pose, true, 0);
+        assert_eq!(s.state(), State::Parked);
+        let reasons: Vec<_> = s.log().iter().map(|t| t.reason).collect();
+        assert!(reasons.contains(&Reason::Found {
+            at_park: false,
+            away_mm: 300
+        }));
+        // A fault whose base is then found away resets to Unparked, not Parked.
+        s.raise(107, FaultCause::FeedbackTimeout);
+        s.found(108, away, false, 300);
+        assert_eq!(s.state(), State::Fault);
+        s.command(109, Command::ResetFault, true).unwrap();
+        assert_eq!(s.state(), State::Unparked);
+    }
+
+    #[test]
     fn the_ring_keeps_the_newest_transitions() {
         let mut s = Supervisor::new(params());
         for k in 0..20u64 {
