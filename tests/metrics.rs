@@ -226,8 +226,9 @@ fn with_a_token_every_scrape_must_carry_it() {
     assert_eq!(get(port, "/metrics", Some("wrong")).unwrap().status, 401);
     let ok = get(port, "/metrics", Some("s3cret")).unwrap();
     assert_eq!(ok.status, 200);
+    // No driver in this test: nothing is known of the base, so it is not "parked".
     assert_eq!(
-        sample(&samples(&ok.body), "motiond_state{state=\"parked\"}"),
+        sample(&samples(&ok.body), "motiond_state{state=\"unparked\"}"),
         1.0
     );
     // SAFETY: a signal to our own child, by its pid.

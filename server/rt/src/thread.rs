@@ -516,7 +516,8 @@ mod tests {
         );
         assert!(grid as f64 >= 0.3 * 250.0, "{grid} ticks in {elapsed} s");
         assert!(snap.tick > 0);
-        assert_eq!(exit.snapshot.state, motiond_engine::State::Parked);
+        // No driver here: nothing was sent and the base is not known to be parked.
+        assert_eq!(exit.snapshot.state, motiond_engine::State::Unparked);
         assert!(exit.stats.lateness.count > 0);
     }
 }

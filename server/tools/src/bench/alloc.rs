@@ -186,8 +186,9 @@ fn measure(
     ticks: u64,
     probe: bool,
 ) -> anyhow::Result<AllocReport> {
+    // Parked: the feedback has seeded the engine (engage is refused before).
     wait("feedback", Duration::from_secs(5), || {
-        shared.status().is_some_and(|s| s.lengths_meas.is_some())
+        shared.status().is_some_and(|s| s.state == State::Parked)
     })?;
     pipeline
         .commands()
