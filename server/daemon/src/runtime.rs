@@ -399,6 +399,29 @@ impl ParkCheck {
     }
 }
 
+/// Poll the snapshot until the park is measured (`Ok`) or a negative verdict has held for
+/// `driver.feedback_timeout_ms` (at least 100 ms): a stall of the daemon makes the feedback
+/// look stale for a moment (and an engine that lost feedback at rest is unparked until the
+/// driver's next packets seed it again), which is no reason to report an unmeasured park.
+async fn await_verdict(shared: &Shared, check: &ParkCheck) -> Result<(), String> {
+    let grace = Duration::from_secs_f64(check.feedback_timeout_ms.max(100.0) / 1000.0);
+    let mut doubt: Option<Instant> = None;
+    loop {
+        if let Some(s) = shared.status() {
+            match check.verdict(&s) {
+                Some(Ok(())) => return Ok(()),
+                Some(Err(why)) => {
+                    if doubt.get_or_insert_with(Instant::now).elapsed() >= grace {
+                        return Err(why);
+                    }
+                }
+                None => doubt = None,
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+}
+
 /// The largest |measured − commanded| of the six legs (NaN if any is NaN).
 fn worst_error(meas: &[f64; 6], cmd: &[f64; 6]) -> f64 {
     (0..6).map(|i| (meas[i] - cmd[i]).abs()).fold(0.0, |w, e| {
@@ -447,16 +470,7 @@ async fn shutdown(
     let timeout = config.shutdown.park_timeout();
     let check = ParkCheck::of(config);
     // The bound counts from the signal, not from the acknowledgement.
-    let parked = async {
-        loop {
-            if let Some(s) = shared.status() {
-                if let Some(verdict) = check.verdict(&s) {
-                    return verdict;
-                }
-            }
-            tokio::time::sleep(Duration::from_millis(5)).await;
-        }
-    };
+    let parked = await_verdict(shared, &check);
     tokio::select! {
         r = tokio::time::timeout_at(deadline, parked) => match r {
             Ok(Ok(())) => {
