@@ -1117,3 +1117,31 @@ fn item14_a_stream_at_the_velocity_limit_is_no_following_error_and_a_frozen_base
     });
     d.finish();
 }
+
+#[test]
+fn item1_a_stall_while_parked_loses_nothing_and_a_shutdown_right_after_it_exits_zero() {
+    // The daemon stopped for 2 s (longer than the 1.5 s feedback timeout): its feedback looks
+    // stale, the engine stops commanding and waits for the driver, is seeded again at park
+    // and is parked; a SIGTERM at once after the stall still finds the park measured.
+    let mut d = Daemon::start("stall-parked", &Settings::default());
+    let before = d.tap.count();
+    d.stall(Duration::from_millis(2000));
+    let code = d.terminate();
+    assert_eq!(
+        code,
+        0,
+        "exit status after a stall while parked\n{}",
+        d.log()
+    );
+    let cmds = d.tap.commands();
+    // Nothing moved: every command at park.
+    for c in &cmds[before..] {
+        assert!(
+            c.lengths_m.iter().all(|l| (l - d.limits.lo_m).abs() < 1e-4),
+            "seq {}: {:?}",
+            c.sequence,
+            c.lengths_m
+        );
+    }
+    common::check_commands(&cmds, &d.limits);
+}
