@@ -932,3 +932,216 @@ fn item1_the_daemons_first_commands_are_where_the_simulated_base_rests() {
     assert!(d.tap.at_park(&d.limits));
     d.finish();
 }
+
+// ---------------------------------------------------------------------------------------
+// Item 1: a restart starts from where the base is, not from park
+// ---------------------------------------------------------------------------------------
+
+/// The largest |a − b| over the six legs.
+fn worst(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    (0..6).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn item1_a_daemon_restarted_mid_flight_starts_where_the_base_is_and_parks_only_on_park() {
+    let mut d = Daemon::start("restart", &Settings::default());
+    let host = common::HostSender::start(d.ports.host, 120.0, 1, 300);
+    d.call("engage").expect("engage refused");
+    // Half-way up the 3 s engage ramp (legs ≈ 0.3 m above park, ≈ 0.37 m/s): a crash.
+    std::thread::sleep(Duration::from_millis(1500));
+    d.kill();
+    let before = d.tap.count();
+    let last_old = d.tap.last().expect("commands before the crash");
+    assert!(
+        last_old.lengths_m.iter().all(|l| *l > d.limits.lo_m + 0.1),
+        "the crash must leave the base away from park: {:?}",
+        last_old.lengths_m
+    );
+    // systemd starts a new daemon; let it run for a second where the base stands.
+    d.respawn();
+    let t0 = Instant::now();
+    while d.tap.count() < before + 500 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "{} commands after the restart\n{}",
+            d.tap.count() - before,
+            d.log()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let cmds = d.tap.commands();
+    let new = &cmds[before..];
+    let first = new[0];
+    let measured = first.measured_m.expect("feedback before the first command");
+    let step = worst(&first.lengths_m, &measured);
+    eprintln!(
+        "first command after the restart {:.4?} m, measured {:.4?} m: {:.2} mm apart; \
+         the crashed daemon's last {:.4?} m",
+        first.lengths_m,
+        measured,
+        step * 1e3,
+        last_old.lengths_m
+    );
+    assert!(
+        step < 3e-3,
+        "the first command after the restart is {:.1} mm from the measured lengths",
+        step * 1e3
+    );
+    // No command of the new daemon moved the base towards park: it stands where it was
+    // found (at most the stopping distance of a leg at full speed, v²/2a ≈ 32 mm).
+    for c in new {
+        assert!(
+            worst(&c.lengths_m, &first.lengths_m) < 0.035,
+            "seq {}: {:?} moved away from where the base was found {:?}",
+            c.sequence,
+            c.lengths_m,
+            first.lengths_m
+        );
+    }
+    let (gap, v, a) = check_time_axis(new, &d.limits);
+    eprintln!("after the restart: largest gap {gap} ticks, |v| ≤ {v:.4} m/s, |a| ≤ {a:.3} m/s²");
+    let s = d.wait_for(Duration::from_secs(5), "status", |s| {
+        s["lengths_meas"].is_array()
+    });
+    assert_eq!(
+        s["state"], "unparked",
+        "away from park is not parked: {s:#}"
+    );
+    assert!(d.log().contains("found"), "{}", d.log());
+    // The operator parks it (motiond ctl over the administrative socket).
+    let (code, out, _) = ctl_unix(&d, "park");
+    assert_eq!(code, 0, "ctl park: {out}");
+    d.wait_for(Duration::from_secs(20), "parked", |s| {
+        s["state"] == "parked"
+    });
+    host.stop();
+    let cmds = d.tap.commands();
+    let (_, v, a) = check_time_axis(&cmds[before..], &d.limits);
+    eprintln!("down to park: |v| ≤ {v:.4} m/s, |a| ≤ {a:.3} m/s²");
+    assert!(d.tap.at_park(&d.limits));
+    d.finish();
+}
+
+// ---------------------------------------------------------------------------------------
+// Item 14: the following-error threshold allows the servo's lag at the velocity limit
+// ---------------------------------------------------------------------------------------
+
+/// Engage and park in 1 s each (minimum-jerk peak 1.1 m/s for the ≈ 0.6 m rise: the limiter
+/// holds the legs at 0.61 m/s for most of it, where the simulated servo lags ≈ 53 mm) with
+/// the default 50 mm / 250 ms threshold and `following_lag_s` as given; the fault, if any,
+/// and the largest commanded speed.
+fn saturated_engage_and_park(name: &str, lag_s: f64) -> (Value, f64) {
+    let d = Daemon::start(
+        name,
+        &Settings {
+            engage_s: 1.0,
+            park_s: 1.0,
+            following_error_ms: 250,
+            extra: String::new(),
+            ..Settings::default()
+        }
+        .with_safety(&format!("following_lag_s = {lag_s:?}")),
+    );
+    d.call("engage").expect("engage refused");
+    let s = d.wait_for(Duration::from_secs(15), "engaged or a fault", |s| {
+        s["state"] == "engaged" || s["state"] == "fault"
+    });
+    if s["state"] == "engaged" {
+        d.call("park").expect("park refused");
+    }
+    let s = d.wait_for(Duration::from_secs(15), "parked or a fault", |s| {
+        s["state"] == "parked" || s["state"] == "fault"
+    });
+    let (_, v, _) = check_time_axis(&d.tap.commands(), &d.limits);
+    let fault = s["fault"].clone();
+    if fault.is_null() {
+        d.finish();
+    }
+    (fault, v)
+}
+
+#[test]
+fn item14_a_stream_at_the_velocity_limit_is_no_following_error_and_a_frozen_base_still_is() {
+    // The default (velocity-aware, 0.1 s): no fault, though the legs ran at the limit.
+    let (fault, v) = saturated_engage_and_park("lag-aware", 0.1);
+    assert!(v >= 0.6, "the limiter was not saturated: {v} m/s");
+    assert!(
+        fault.is_null(),
+        "a healthy servo lagging at 0.61 m/s faulted: {fault}"
+    );
+    // The fixed 50 mm threshold of before (following_lag_s = 0) trips on the same stream.
+    let (fault, _) = saturated_engage_and_park("lag-fixed", 0.0);
+    assert_eq!(fault["kind"], "following_error", "{fault}");
+
+    // A frozen base still faults: frozen at park, engaged. The threshold at 0.61 m/s is
+    // 50 mm + 0.1 s × 0.61 m/s = 111 mm, which the command passes ≈ 0.35 s into the 1 s
+    // ramp; 250 ms later the fault: within 0.75 s of the engage, on the daemon's clock.
+    let d = Daemon::start(
+        "lag-frozen",
+        &Settings {
+            engage_s: 1.0,
+            park_s: 1.0,
+            following_error_ms: 250,
+            ..Settings::default()
+        },
+    );
+    d.sim.fault("freeze");
+    std::thread::sleep(Duration::from_millis(50));
+    d.call("engage").expect("engage refused");
+    let s = d.wait_for(Duration::from_secs(10), "the fault", |s| {
+        s["state"] == "fault"
+    });
+    assert_eq!(s["fault"]["kind"], "following_error", "{s:#}");
+    let at = |to: &str| {
+        s["transitions"]
+            .as_array()
+            .and_then(|t| t.iter().rev().find(|t| t["to"] == to))
+            .map(|t| t["at_s"].as_f64().unwrap_or(f64::NAN))
+            .unwrap_or(f64::NAN)
+    };
+    let after = at("fault") - at("engaging");
+    eprintln!("frozen base: following-error fault {after:.3} s after the engage");
+    assert!(after > 0.25 && after <= 0.75, "{after} s: {s:#}");
+    d.wait_parked_commands(Duration::from_secs(10));
+    d.sim.clear();
+    let t0 = Instant::now();
+    while let Err(e) = d.call("reset-fault") {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "reset-fault refused: {e}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    d.wait_for(Duration::from_secs(10), "parked after reset", |s| {
+        s["state"] == "parked"
+    });
+    d.finish();
+}
+
+#[test]
+fn item1_a_stall_while_parked_loses_nothing_and_a_shutdown_right_after_it_exits_zero() {
+    // The daemon stopped for 2 s (longer than the 1.5 s feedback timeout): its feedback looks
+    // stale, the engine stops commanding and waits for the driver, is seeded again at park
+    // and is parked; a SIGTERM at once after the stall still finds the park measured.
+    let mut d = Daemon::start("stall-parked", &Settings::default());
+    let before = d.tap.count();
+    d.stall(Duration::from_millis(2000));
+    let code = d.terminate();
+    assert_eq!(
+        code,
+        0,
+        "exit status after a stall while parked\n{}",
+        d.log()
+    );
+    let cmds = d.tap.commands();
+    // Nothing moved: every command at park.
+    for c in &cmds[before..] {
+        assert!(
+            c.lengths_m.iter().all(|l| (l - d.limits.lo_m).abs() < 1e-4),
+            "seq {}: {:?}",
+            c.sequence,
+            c.lengths_m
+        );
+    }
+    common::check_commands(&cmds, &d.limits);
+}

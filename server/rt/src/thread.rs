@@ -391,7 +391,8 @@ impl Runner<'_> {
             feedback: self.feedback,
             overrun_streak: self.overrun_streak,
         });
-        if !self.sink.send(&out.command) {
+        // Nothing leaves before the driver's feedback has seeded the engine (issue 14 item 1).
+        if out.send && !self.sink.send(&out.command) {
             self.send_failures += 1;
         }
         let sent = now_ns();
@@ -515,7 +516,8 @@ mod tests {
         );
         assert!(grid as f64 >= 0.3 * 250.0, "{grid} ticks in {elapsed} s");
         assert!(snap.tick > 0);
-        assert_eq!(exit.snapshot.state, motiond_engine::State::Parked);
+        // No driver here: nothing was sent and the base is not known to be parked.
+        assert_eq!(exit.snapshot.state, motiond_engine::State::Unparked);
         assert!(exit.stats.lateness.count > 0);
     }
 }
