@@ -267,6 +267,23 @@ pub struct HostWatchdogSection {
     pub timeout_ms: u64,
     /// Duration of the fade to neutral and of the resume blend, s.
     pub fade_s: f64,
+    /// Host events (issue 12 item 4, `motiond_engine::host_events`): samples still arriving
+    /// whose motion (or host clock) has not changed for this long are a paused host, ms
+    /// (≥ 50).
+    pub freeze_ms: u64,
+    /// An attitude change between two samples, beyond what the body rates explain, larger
+    /// than this is a reset or a teleport, degrees (0 < x ≤ 180).
+    pub attitude_jump_deg: f64,
+    /// A specific force above this is a reset or a teleport, g (2 ≤ x ≤ 30).
+    pub force_spike_g: f64,
+    /// A body rate above this is a reset or a teleport, rad/s (0 < x ≤ 20).
+    pub rate_spike_radps: f64,
+    /// The host clock jumping forward by more than this beyond the arrival interval (or
+    /// going back at all) is a replay restart, s (> 0).
+    pub time_jump_s: f64,
+    /// After a host event the cue fades back in once it has faded out and the host has sent
+    /// normal samples for this long, ms.
+    pub resume_after_ms: u64,
 }
 
 impl Default for HostWatchdogSection {
@@ -274,6 +291,12 @@ impl Default for HostWatchdogSection {
         HostWatchdogSection {
             timeout_ms: 250,
             fade_s: 2.0,
+            freeze_ms: 250,
+            attitude_jump_deg: 20.0,
+            force_spike_g: 10.0,
+            rate_spike_radps: 8.0,
+            time_jump_s: 1.0,
+            resume_after_ms: 1000,
         }
     }
 }

@@ -56,6 +56,15 @@ impl Problems {
         }
     }
 
+    /// Finite, above `lo` (exclusive when `lo` is 0) and at most `hi`.
+    fn within(&mut self, key: &str, v: f64, lo: f64, hi: f64) {
+        let above = if lo == 0.0 { v > lo } else { v >= lo };
+        if self.finite(key, v) && !(above && v <= hi) {
+            let open = if lo == 0.0 { "(" } else { "[" };
+            self.push(key, format!("{v} is outside {open}{lo}, {hi}]"));
+        }
+    }
+
     fn threshold_ms(&mut self, key: &str, ms: u64) {
         if ms < MIN_FAULT_THRESHOLD_MS {
             self.push(
@@ -239,6 +248,29 @@ impl Config {
         let w = &self.host_watchdog;
         p.threshold_ms("host_watchdog.timeout_ms", w.timeout_ms);
         p.positive("host_watchdog.fade_s", w.fade_s);
+        if w.freeze_ms < 50 {
+            p.push(
+                "host_watchdog.freeze_ms",
+                format!(
+                    "{} ms is below 50 ms (three frames of a 60 Hz host)",
+                    w.freeze_ms
+                ),
+            );
+        }
+        p.within(
+            "host_watchdog.attitude_jump_deg",
+            w.attitude_jump_deg,
+            0.0,
+            180.0,
+        );
+        p.within("host_watchdog.force_spike_g", w.force_spike_g, 2.0, 30.0);
+        p.within(
+            "host_watchdog.rate_spike_radps",
+            w.rate_spike_radps,
+            0.0,
+            20.0,
+        );
+        p.positive("host_watchdog.time_jump_s", w.time_jump_s);
     }
 
     fn check_driver(&self, p: &mut Problems) {

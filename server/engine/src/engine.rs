@@ -22,6 +22,9 @@ use motiond_core::washout::WashoutParams;
 use motiond_core::{AircraftState, Pose, G};
 
 use crate::cueing::Cueing;
+use crate::host_events::{Gate, HostEventParams, HostEvents};
+use crate::intensity::{Intensity, BLEND_S};
+use crate::limiter_activity::{LimiterActivity, LimiterCounts, RECOVERY_WINDOW_S, STALL_PERIODS};
 use crate::messages::{
     Ack, AckError, ControlMsg, ControlRequest, DriverCommand, FeedbackInput, HostInput,
     LoopSummary, RecordRow, Snapshot, ACK_RING,
@@ -123,6 +126,14 @@ pub struct Engine {
     host_age_ms: Option<f64>,
     feedback_age_ms: Option<f64>,
     limited_ticks: u64,
+    /// The limiter's counts, ordinary and after a start or a stall (issue 12 item 1).
+    limiter_activity: LimiterActivity,
+    /// This tick is the first or follows a stall.
+    start_or_stall: bool,
+    /// Paused host, reset/teleport, replay restart (issue 12 item 4).
+    host_events: HostEvents,
+    /// The master intensity on the cue input.
+    intensity: Intensity,
     acks: [Option<Ack>; ACK_RING],
     acks_next: usize,
     last_tick: u64,
@@ -195,6 +206,10 @@ impl Engine {
             host_age_ms: None,
             feedback_age_ms: None,
             limited_ticks: 0,
+            limiter_activity: LimiterActivity::new(params.ticks(RECOVERY_WINDOW_S)),
+            start_or_stall: true,
+            host_events: HostEvents::new(HostEventParams::from_section(&params.host_watchdog)),
+            intensity: Intensity::new(params.ticks(BLEND_S)),
             acks: [None; ACK_RING],
             acks_next: 0,
             last_tick: 0,
@@ -226,6 +241,21 @@ impl Engine {
     /// Ticks in which the limiter changed at least one leg.
     pub fn limited_ticks(&self) -> u64 {
         self.limited_ticks
+    }
+
+    /// Those ticks, ordinary and inside the window after a start or a stall.
+    pub fn limiter_counts(&self) -> LimiterCounts {
+        self.limiter_activity.counts()
+    }
+
+    /// The host-event detectors (counts, the event faded out for).
+    pub fn host_events(&self) -> &HostEvents {
+        &self.host_events
+    }
+
+    /// The master intensity.
+    pub fn intensity(&self) -> &Intensity {
+        &self.intensity
     }
 
     fn feedback_fresh(&self) -> bool {
@@ -265,6 +295,9 @@ impl Engine {
                 .command(self.last_tick, cmd, self.feedback_fresh())
                 .map_err(AckError::Rejected),
             ControlRequest::SetParams(p) => self.set_params(p),
+            ControlRequest::SetIntensity(k) => {
+                self.intensity.set(k).map_err(|_| AckError::BadIntensity)
+            }
         };
         let ack = Ack { id: msg.id, result };
         self.acks[self.acks_next % ACK_RING] = Some(ack);
@@ -295,7 +328,10 @@ impl Engine {
 
     /// One tick, showing `probe` what happens inside it.
     pub fn tick_probed<P: TickProbe>(&mut self, inp: &TickInput, probe: &mut P) -> TickOutput {
+        let gap_ns = self.last_now_ns.map(|prev| inp.now_ns.saturating_sub(prev));
         let elapsed = self.elapsed_ticks(inp);
+        self.start_or_stall =
+            elapsed > 1 || gap_ns.is_none_or(|gap| gap > STALL_PERIODS.saturating_mul(self.dt_ns));
         self.last_tick = inp.tick;
         self.overrun_streak = inp.overrun_streak;
         self.driver_fault_bits = inp.feedback.map_or(0, |f| f.fault_bits);
@@ -428,10 +464,15 @@ impl Engine {
             self.last_host_count = h.count;
             new_host_arrival_ns = Some(h.arrival_ns);
         }
+        let hold = self.supervisor.state() == State::Hold
+            || inp.host.is_some_and(|h| h.hold_request && self.host_live);
+        if let Some(h) = inp.host.filter(|_| new_host_arrival_ns.is_some()) {
+            // A host frozen in hold (the trim mode) is no pause.
+            self.host_events.observe(&h, hold);
+        }
+        self.intensity.step();
         self.input = inp.host.map(|h| h.state);
         self.cue_pose = if self.supervisor.cue_active() {
-            let hold = self.supervisor.state() == State::Hold
-                || inp.host.is_some_and(|h| h.hold_request && self.host_live);
             self.washout(inp.tick, hold, probe)
         } else {
             self.fade.reset();
@@ -445,8 +486,17 @@ impl Engine {
     /// The washout's pose of this tick, faded by the host-loss watchdog (engaged or hold).
     fn washout<P: TickProbe>(&mut self, tick: u64, hold: bool, probe: &mut P) -> Pose {
         self.cueing.set_hold(hold);
-        let (out, gain) = match (self.host_live, self.input) {
-            (true, Some(state)) => (self.cueing.step(&state), self.fade.step(true)),
+        // A host event closes the gate: the fade runs down on the last normal sample.
+        let gate = self.host_events.gate(self.fade.is_zero());
+        let (out, gain) = match (self.host_live, self.input, gate) {
+            (true, Some(state), Gate::Open) => (
+                self.cueing.step(&self.intensity.apply(&state)),
+                self.fade.step(true),
+            ),
+            (true, Some(_), Gate::Closed(held)) if !self.fade.is_zero() => (
+                self.cueing.step(&self.intensity.apply(&held)),
+                self.fade.step(false),
+            ),
             _ if self.fade.is_zero() => {
                 self.cueing.reset();
                 return self.blend_params(tick, Pose::NEUTRAL);
@@ -483,6 +533,8 @@ impl Engine {
         }
         let (cmd, report) = self.limiter.step_over(&lengths, elapsed);
         self.limited_ticks += u64::from(report.limited_legs > 0);
+        self.limiter_activity
+            .record(tick, self.start_or_stall, report.limited_legs > 0);
         self.pose_cmd = target;
         self.lengths_cmd = cmd;
         let settled = self.settled();
@@ -575,6 +627,11 @@ impl Engine {
             feedback_age_ms: self.feedback_age_ms,
             stats,
             limited_ticks: self.limited_ticks,
+            limiter: self.limiter_activity.counts(),
+            intensity: self.intensity.current(),
+            intensity_target: self.intensity.target(),
+            host_events: self.host_events.counts(),
+            host_event: self.host_events.active(),
             send_failures,
             record_dropped,
             acks: self.acks,
@@ -658,6 +715,9 @@ pub(crate) mod tests {
                     hold_request: false,
                     arrival_ns: now - (self.tick % 8) * 2_000_000,
                     count: self.host_count,
+                    // A native host at 62.5 Hz: its clock runs with its frames.
+                    host_time_s: Some(self.host_count as f64 / 62.5),
+                    sequence: None,
                 });
                 let out = self.engine.tick(&TickInput {
                     tick: self.tick,

@@ -9,20 +9,30 @@
 //! - [`cueing`]: the washout stage as the engine sees it;
 //! - [`supervisor`]: the state machine that decides where the base should be;
 //! - [`fade`]: the cue fade of the host-loss watchdog;
+//! - [`host_events`]: a paused host, a reset or a teleport, a replay restart: detected and
+//!   faded out with that fade, never cued;
+//! - [`intensity`]: the master intensity on the cue input, blended over a second;
+//! - [`limiter_activity`]: the limiter's counts, ordinary and after a start or a stall;
 //! - [`limiter`]: the actuator command limiter applied to every command in every state;
 //! - [`messages`]: what crosses the engine's boundary (all `Copy`, no heap).
 
 pub mod cueing;
 pub mod engine;
 pub mod fade;
+pub mod host_events;
+pub mod intensity;
 pub mod limiter;
+pub mod limiter_activity;
 pub mod messages;
 pub mod params;
 pub mod supervisor;
 
 pub use engine::{Engine, TickInput, TickOutput, TickProbe};
 pub use fade::CueFade;
+pub use host_events::{HostEvent, HostEventCounts, HostEventParams, HostEvents, JumpKind};
+pub use intensity::Intensity;
 pub use limiter::{Limiter, LimiterParams};
+pub use limiter_activity::{LimiterActivity, LimiterCounts};
 pub use messages::{
     Ack, AckError, Buckets, ControlMsg, ControlRequest, DriverCommand, FeedbackInput, HostInput,
     LoopSummary, Quantiles, RecordRow, Snapshot, ACK_RING, HISTOGRAM_BOUNDS_US,

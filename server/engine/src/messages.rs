@@ -13,6 +13,8 @@
 use motiond_core::washout::WashoutParams;
 use motiond_core::{AircraftState, Pose};
 
+use crate::host_events::{HostEvent, HostEventCounts};
+use crate::limiter_activity::LimiterCounts;
 use crate::supervisor::{Command, FaultCause, Rejection, State, TransitionLog};
 
 /// The newest accepted host sample.
@@ -26,6 +28,11 @@ pub struct HostInput {
     pub arrival_ns: u64,
     /// Running count of accepted samples (changes with every new sample).
     pub count: u64,
+    /// The sender's clock, s, when the format has one (native): the host-event detectors
+    /// read it (a clock that stops is a pause, one that goes back a restart).
+    pub host_time_s: Option<f64>,
+    /// The sender's sequence number, when the format has one (native).
+    pub sequence: Option<u32>,
 }
 
 /// The newest driver feedback.
@@ -53,6 +60,8 @@ pub enum ControlRequest {
     Command(Command),
     /// New washout parameters (accepted only while parked or in hold).
     SetParams(WashoutParams),
+    /// A new master intensity in `[0, 1]`, blended in over a second (in any state).
+    SetIntensity(f64),
 }
 
 /// A request with the id its acknowledgement carries.
@@ -70,6 +79,8 @@ pub enum AckError {
     ParamsNotNow(State),
     /// set-params with parameters the washout refuses.
     BadParams,
+    /// An intensity outside `[0, 1]`.
+    BadIntensity,
 }
 
 impl std::fmt::Display for AckError {
@@ -84,6 +95,7 @@ impl std::fmt::Display for AckError {
                 )
             }
             AckError::BadParams => write!(f, "the washout refused the parameters"),
+            AckError::BadIntensity => write!(f, "the intensity must be within [0, 1]"),
         }
     }
 }
@@ -147,8 +159,16 @@ pub struct Snapshot {
     pub feedback_age_ms: Option<f64>,
     /// Loop statistics (refreshed a few times per second).
     pub stats: LoopSummary,
-    /// Ticks in which the limiter changed at least one leg.
+    /// Ticks in which the limiter changed at least one leg (the sum of the two below).
     pub limited_ticks: u64,
+    /// Of those: outside and inside the window after a start or a stall.
+    pub limiter: LimiterCounts,
+    /// The master intensity: the value in use and the one blended to.
+    pub intensity: f64,
+    pub intensity_target: f64,
+    /// Host events detected so far, and the one the cue is faded out for.
+    pub host_events: HostEventCounts,
+    pub host_event: Option<HostEvent>,
     /// Commands that could not be sent.
     pub send_failures: u64,
     /// Record rows dropped because the recorder was behind.

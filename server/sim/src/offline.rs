@@ -6,8 +6,9 @@
 //! live flight would.
 //!
 //! Simulated time: tick `k` happens at `k · period` ns; a host sample given to a tick arrives
-//! at that tick (the caller holds a flight's samples between frames); the base's answer to a
-//! command arrives just before the next tick (a driver faster than the engine).
+//! at that tick (the caller holds a flight's samples between frames), stamped with the
+//! simulated time as the host's clock; the base's answer to a command arrives just before
+//! the next tick (a driver faster than the engine).
 
 use motiond_core::servo::{ServoError, ServoParams};
 use motiond_core::{AircraftState, Geometry};
@@ -168,6 +169,10 @@ impl<B: SimulatedBase> Rig<B> {
             hold_request: false,
             arrival_ns: now_ns,
             count: self.host_count,
+            // The host's clock runs with the simulated time (a steady input is flight,
+            // not a paused host: `motiond_engine::host_events`).
+            host_time_s: Some(self.time_s()),
+            sequence: None,
         });
         let out = self.engine.tick_probed(
             &TickInput {

@@ -120,6 +120,8 @@ impl HostListener {
                     hold_request: d.sample.hold_request,
                     arrival_ns,
                     count,
+                    host_time_s: d.sample.host_time_s,
+                    sequence: d.sample.sequence,
                 }));
             }
         }

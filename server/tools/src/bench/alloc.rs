@@ -165,6 +165,8 @@ fn spawn_feeder(
                     hold_request: false,
                     arrival_ns: now_ns(),
                     count: k / 8 + 1,
+                    host_time_s: None,
+                    sequence: None,
                 }));
             }
             k += 1;

@@ -1,0 +1,355 @@
+//! Issue 12 item 4 through the whole engine (washout, fade, limiter, felt cue of the
+//! commanded lengths): a teleport is faded out, never cued; the master intensity scales the
+//! felt cue and its blend adds no spike; the host's frame rate leaves no staircase in the
+//! felt rates; the limiter's counts after the start.
+
+use motiond_core::centroid::CentroidOffsets;
+use motiond_core::pipeline::MotionPipeline;
+use motiond_core::washout::WashoutParams;
+use motiond_core::{AircraftState, Geometry, G};
+use motiond_engine::{
+    Command, ControlMsg, ControlRequest, Engine, EngineParams, FeedbackInput, HostInput, State,
+    TickInput,
+};
+
+const RATE: f64 = 500.0;
+const DT_NS: u64 = 2_000_000;
+
+/// The engine with an ideal driver (feedback = the last command) and a native host at
+/// `host_hz` whose samples come from a closure of the host's time.
+struct Rig {
+    engine: Engine,
+    tick: u64,
+    host_hz: f64,
+    host_count: u64,
+    host_arrival: u64,
+    host_state: AircraftState,
+    host_time: f64,
+    last_cmd: [f64; 6],
+}
+
+impl Rig {
+    fn new(params: EngineParams, host_hz: f64) -> Rig {
+        let engine = Engine::new(params).unwrap();
+        let last_cmd = engine.limiter().positions();
+        Rig {
+            engine,
+            tick: 0,
+            host_hz,
+            host_count: 0,
+            host_arrival: 0,
+            host_state: AircraftState::level(),
+            host_time: 0.0,
+            last_cmd,
+        }
+    }
+
+    fn t(&self) -> f64 {
+        self.tick as f64 / RATE
+    }
+
+    /// One tick; a new host frame when one is due (`state(t)` then).
+    fn step(&mut self, state: &mut impl FnMut(f64) -> (AircraftState, f64)) -> [f64; 3] {
+        let now = 1_000_000_000 + self.tick * DT_NS;
+        let frame = (self.t() * self.host_hz).floor() as u64;
+        if frame + 1 != self.host_count {
+            self.host_count = frame + 1;
+            self.host_arrival = now;
+            (self.host_state, self.host_time) = state(frame as f64 / self.host_hz);
+        }
+        let out = self.engine.tick(&TickInput {
+            tick: self.tick,
+            now_ns: now,
+            host: Some(HostInput {
+                state: self.host_state,
+                hold_request: false,
+                arrival_ns: self.host_arrival,
+                count: self.host_count,
+                host_time_s: Some(self.host_time),
+                sequence: Some(self.host_count as u32),
+            }),
+            feedback: Some(FeedbackInput {
+                lengths_m: self.last_cmd,
+                fault_bits: 0,
+                arrival_ns: now,
+                count: self.tick + 1,
+            }),
+            overrun_streak: 0,
+        });
+        self.last_cmd = out.command.lengths_m;
+        self.tick += 1;
+        self.engine
+            .snapshot(Default::default(), 0, 0, now)
+            .cab_rates_radps
+    }
+
+    fn request(&mut self, request: ControlRequest) {
+        self.engine
+            .handle(ControlMsg { id: 1, request })
+            .result
+            .unwrap();
+    }
+
+    fn engage(&mut self, state: &mut impl FnMut(f64) -> (AircraftState, f64)) {
+        self.step(state);
+        self.request(ControlRequest::Command(Command::Engage));
+        while self.engine.supervisor().state() != State::Engaged {
+            self.step(state);
+        }
+    }
+}
+
+fn params() -> EngineParams {
+    EngineParams::from_config(&motiond_config::Config::default()).unwrap()
+}
+
+/// A banked turn with light turbulence (never two equal samples).
+fn turn(t: f64) -> AircraftState {
+    let mut s = AircraftState::level();
+    let gust = 0.3 * (2.1 * t).sin() + 0.2 * (5.3 * t).sin();
+    s.specific_force_mps2.z = -1.1 * G + gust;
+    s.specific_force_mps2.y = 0.2 * gust;
+    s.rates_radps.x = 0.02 * (1.3 * t).sin();
+    s.rates_radps.z = 0.05;
+    let mut att = s.rates_radps;
+    att.x = 25f64.to_radians();
+    att.y = 0.03;
+    att.z = 0.05 * t;
+    s.attitude_rad = Some(att);
+    s
+}
+
+/// A reset of the host at `t_jump`: on the runway, heading 90° further, a crash of the gear
+/// onto it (+3 g, a 2 rad/s roll jolt for two frames), then at rest.
+fn reset_at(t_jump: f64) -> impl FnMut(f64) -> (AircraftState, f64) {
+    move |t| {
+        if t < t_jump {
+            return (turn(t), t);
+        }
+        let mut s = AircraftState::level();
+        let frames = ((t - t_jump) * 60.0).round();
+        if frames < 2.0 {
+            s.specific_force_mps2.z = -3.0 * G;
+            s.rates_radps.x = 2.0;
+        }
+        s.specific_force_mps2.x = 1e-4 * (3.0 * t).sin();
+        let mut att = s.rates_radps;
+        att.x = 0.0;
+        att.y = 0.0;
+        att.z = 0.05 * t_jump + std::f64::consts::FRAC_PI_2;
+        s.attitude_rad = Some(att);
+        (s, t)
+    }
+}
+
+fn peak_rate(rates: &[[f64; 3]]) -> f64 {
+    rates
+        .iter()
+        .map(|r| r.iter().fold(0.0f64, |a, v| a.max(v.abs())))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_teleport_is_faded_out_and_back_in_never_cued() {
+    let run = |detect: bool| {
+        let mut p = params();
+        if !detect {
+            p.host_watchdog.attitude_jump_deg = 180.0;
+            p.host_watchdog.force_spike_g = 30.0;
+            p.host_watchdog.rate_spike_radps = 20.0;
+        }
+        let mut rig = Rig::new(p, 60.0);
+        let t_jump = 20.0;
+        let mut host = reset_at(t_jump);
+        rig.engage(&mut host);
+        let mut before = Vec::new();
+        let mut after = Vec::new();
+        let mut gains = Vec::new();
+        while rig.t() < t_jump + 8.0 {
+            let r = rig.step(&mut host);
+            let t = rig.t();
+            if t > t_jump - 4.0 && t < t_jump {
+                before.push(r);
+            } else if t >= t_jump && t < t_jump + 1.0 {
+                after.push(r);
+            }
+            gains.push((t, rig.engine.snapshot(Default::default(), 0, 0, 0).cue_gain));
+        }
+        let events = rig.engine.host_events().counts();
+        (peak_rate(&before), peak_rate(&after), gains, events)
+    };
+    let (flying, faded, gains, events) = run(true);
+    let (_, cued, _, none) = run(false);
+    println!(
+        "peak felt rate: flying {:.2}°/s, the second after the teleport {:.2}°/s faded, \
+         {:.2}°/s undetected",
+        flying.to_degrees(),
+        faded.to_degrees(),
+        cued.to_degrees()
+    );
+    assert_eq!(events.jumps, 1, "{events:?}");
+    assert_eq!(none.total(), 0);
+    // Undetected, the crash is cued; detected, the second after it moves the cab no faster
+    // than the flight before it did.
+    assert!(cued > 3.0 * flying.max(1f64.to_radians()), "{cued}");
+    assert!(
+        faded <= flying.max(1f64.to_radians()) * 1.2,
+        "{faded} vs {flying}"
+    );
+    // The gain: down to 0 over the 2 s fade (the washout reset there), back up once it is
+    // at 0 and the host has sent 1 s of normal samples, over the 2 s fade.
+    let at = |t: f64| {
+        gains
+            .iter()
+            .find(|(s, _)| *s >= t)
+            .map_or(f64::NAN, |g| g.1)
+    };
+    assert_eq!(at(19.99), 1.0);
+    assert!((at(21.0) - 0.5).abs() < 0.01, "{}", at(21.0));
+    assert_eq!(at(22.0), 0.0);
+    assert!(at(22.5) > 0.0 && at(22.5) < 0.2, "{}", at(22.5));
+    assert_eq!(at(24.1), 1.0);
+}
+
+/// The felt roll rate of a roll-rate sinusoid, RMS over `[t0, t1)`.
+fn rms(samples: &[(f64, f64)], t0: f64, t1: f64) -> f64 {
+    let v: Vec<f64> = samples
+        .iter()
+        .filter(|(t, _)| *t >= t0 && *t < t1)
+        .map(|s| s.1 * s.1)
+        .collect();
+    (v.iter().sum::<f64>() / v.len() as f64).sqrt()
+}
+
+#[test]
+fn the_intensity_scales_the_felt_cue_and_its_blend_adds_no_spike() {
+    let mut rig = Rig::new(params(), 60.0);
+    let mut host = |t: f64| {
+        let mut s = AircraftState::level();
+        s.rates_radps.x = 0.1 * (std::f64::consts::TAU * 0.5 * t).sin();
+        s.specific_force_mps2.z = -G + 0.5 * (std::f64::consts::TAU * 0.5 * t).cos();
+        (s, t)
+    };
+    rig.engage(&mut host);
+    let mut felt = Vec::new();
+    let mut peak_step = 0.0f64;
+    let mut prev: Option<[f64; 3]> = None;
+    while rig.t() < 40.0 {
+        if (rig.t() - 20.0).abs() < 1e-9 {
+            rig.request(ControlRequest::SetIntensity(0.6));
+        }
+        let r = rig.step(&mut host);
+        if let Some(p) = prev {
+            if rig.t() > 10.0 {
+                peak_step = peak_step.max((r[0] - p[0]).abs());
+            }
+        }
+        prev = Some(r);
+        felt.push((rig.t(), r[0]));
+    }
+    let k = rig.engine.intensity();
+    assert_eq!((k.current(), k.target()), (0.6, 0.6));
+    // Whole periods (2 s) well after the engage and after the blend.
+    let full = rms(&felt, 12.0, 20.0);
+    let reduced = rms(&felt, 32.0, 40.0);
+    let ratio = reduced / full;
+    println!("felt roll rate RMS {full:.5} → {reduced:.5} rad/s: ratio {ratio:.4}");
+    assert!((ratio - 0.6).abs() < 0.02, "{ratio}");
+    // The blend itself: the felt rate changes per tick no more than the cue itself does.
+    let blend_step = felt
+        .windows(2)
+        .filter(|w| w[0].0 >= 20.0 && w[0].0 < 21.5)
+        .map(|w| (w[1].1 - w[0].1).abs())
+        .fold(0.0, f64::max);
+    assert!(blend_step <= peak_step + 1e-12, "{blend_step} {peak_step}");
+    let flying_step = felt
+        .windows(2)
+        .filter(|w| w[0].0 >= 12.0 && w[0].0 < 20.0)
+        .map(|w| (w[1].1 - w[0].1).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        blend_step <= flying_step * 1.05,
+        "{blend_step} vs {flying_step}"
+    );
+}
+
+/// The amplitude of `x` (sampled at `RATE`) at `f_hz` (one DFT bin over whole periods).
+fn amplitude_at(x: &[f64], f_hz: f64) -> f64 {
+    let n = x.len() as f64;
+    let (mut re, mut im) = (0.0, 0.0);
+    for (k, v) in x.iter().enumerate() {
+        let w = std::f64::consts::TAU * f_hz * k as f64 / RATE;
+        re += v * w.cos();
+        im += v * w.sin();
+    }
+    2.0 * (re * re + im * im).sqrt() / n
+}
+
+/// The felt pitch rate of a 0.4 Hz pitch-rate sinusoid sent at `host_hz`, through the
+/// washout at 500 Hz with `params`: its amplitude at the signal, and the staircase's at the
+/// host's rate (a held sinusoid's steps modulate the frame-rate sawtooth: its lines are at
+/// `host_hz ± 0.4 Hz`).
+fn staircase(params: WashoutParams, host_hz: f64) -> (f64, f64) {
+    let mut p = MotionPipeline::new(
+        Geometry::langley_default(),
+        params,
+        CentroidOffsets::default(),
+        RATE,
+    )
+    .unwrap();
+    let mut q = Vec::new();
+    for k in 0..(30.0 * RATE) as u64 {
+        let t = k as f64 / RATE;
+        let held = (t * host_hz).floor() / host_hz;
+        let mut s = AircraftState::level();
+        s.rates_radps.y = 0.05 * (std::f64::consts::TAU * 0.4 * held).sin();
+        let out = p.step(&s);
+        if t >= 10.0 {
+            q.push(out.felt.rates_radps[1]);
+        }
+    }
+    let lower = amplitude_at(&q, host_hz - 0.4);
+    let upper = amplitude_at(&q, host_hz + 0.4);
+    (amplitude_at(&q, 0.4), lower.hypot(upper))
+}
+
+#[test]
+fn a_host_at_30_to_120_hz_leaves_no_staircase_in_the_felt_rates() {
+    let filtered = WashoutParams::default();
+    assert!(filtered.input_filter_tau_s > 0.0);
+    let raw = WashoutParams {
+        input_filter_tau_s: 0.0,
+        ..filtered
+    };
+    for hz in [30.0, 60.0, 120.0] {
+        let (signal, stair) = staircase(filtered, hz);
+        let (raw_signal, raw_stair) = staircase(raw, hz);
+        println!(
+            "{hz} Hz host: felt q at 0.4 Hz {signal:.5} rad/s, at {hz} Hz {stair:.2e} with the \
+             {} ms filter, {raw_stair:.2e} without ({:.1}%)",
+            filtered.input_filter_tau_s * 1e3,
+            100.0 * raw_stair / raw_signal
+        );
+        // The filter takes the host's frame rate out to below 1 % of the signal, at least
+        // a third of the unfiltered line, and keeps the signal within 1 %.
+        assert!(stair < 0.01 * signal, "{hz}: {stair} vs {signal}");
+        assert!(stair < raw_stair / 3.0, "{hz}: {stair} vs {raw_stair}");
+        assert!(
+            (signal / raw_signal - 1.0).abs() < 0.01,
+            "{signal} {raw_signal}"
+        );
+    }
+}
+
+#[test]
+fn the_limiter_never_acts_on_a_flight_after_the_start() {
+    let mut rig = Rig::new(params(), 60.0);
+    let mut host = |t: f64| (turn(t), t);
+    rig.engage(&mut host);
+    while rig.t() < 30.0 {
+        rig.step(&mut host);
+    }
+    let c = rig.engine.limiter_counts();
+    assert_eq!(c.acted_ticks, 0, "{c:?}");
+    assert_eq!(rig.engine.limited_ticks(), c.total());
+}
