@@ -214,6 +214,15 @@ fn the_bundled_flight_with_table_v_violates_no_limit() {
         assert_eq!(v["violations"][key].as_u64(), Some(0), "violations.{key}");
     }
     assert_eq!(v["steps"].as_u64(), Some(37501));
+    // The engine's own counts (the daemon's status keys): the limiter never acted on the
+    // flight, no host event.
+    assert_eq!(v["engine"]["limiter_acted_ticks"].as_u64(), Some(0));
+    assert!(v["engine"]["limiter_acted_after_stall_or_start_ticks"]
+        .as_u64()
+        .is_some());
+    for k in ["pauses", "jumps", "restarts"] {
+        assert_eq!(v["engine"]["host_events"][k].as_u64(), Some(0), "{k}");
+    }
     // Yaw is the one channel the tilt coordination leaves alone: well correlated.
     assert!(v["channels"]["r"]["correlation"].as_f64().unwrap() > 0.7);
     // The text table carries the same rows.
@@ -228,6 +237,8 @@ fn the_bundled_flight_with_table_v_violates_no_limit() {
         "violations: predicted limits 0, length range 0, acceleration 0, velocity 0, \
          angle range 0, output limiter 0, feasibility fallback 0, tilt rate 0",
         "tilt rate p99",
+        "engine: limiter acted 0 ticks",
+        "host events: pauses 0, jumps 0, restarts 0",
     ] {
         assert!(text.contains(needle), "missing {needle:?} in\n{text}");
     }

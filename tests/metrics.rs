@@ -172,6 +172,11 @@ fn a_scrape_reports_state_counters_and_loop_histograms() {
     assert_eq!(sample(&m, "motiond_driver_fault_bits"), 0.0);
     for name in [
         "motiond_limited_ticks_total",
+        "motiond_limiter_acted_ticks_total",
+        "motiond_limiter_acted_after_stall_or_start_ticks_total",
+        "motiond_host_events_total{kind=\"pause\"}",
+        "motiond_host_events_total{kind=\"jump\"}",
+        "motiond_host_events_total{kind=\"restart\"}",
         "motiond_driver_send_failures_total",
         "motiond_loop_overruns_total",
         "motiond_loop_skipped_ticks_total",
@@ -180,6 +185,15 @@ fn a_scrape_reports_state_counters_and_loop_histograms() {
         assert!(sample(&m, name) >= 0.0, "{name}");
     }
     assert!(sample(&m, "motiond_uptime_seconds") > 1.0);
+    assert_eq!(sample(&m, "motiond_intensity"), 1.0);
+    assert_eq!(sample(&m, "motiond_intensity_target"), 1.0);
+    assert_eq!(sample(&m, "motiond_host_event_active"), 0.0);
+    assert_eq!(
+        sample(&m, "motiond_limiter_acted_ticks_total")
+            + sample(&m, "motiond_limiter_acted_after_stall_or_start_ticks_total"),
+        sample(&m, "motiond_limited_ticks_total"),
+        "the split adds up (one scrape, one snapshot)"
+    );
     assert_histogram(&m, "motiond_loop_lateness_seconds", 500.0);
     assert_histogram(&m, "motiond_loop_compute_seconds", 500.0);
     assert_histogram(&m, "motiond_host_to_command_latency_seconds", 30.0);

@@ -4,7 +4,7 @@
 //! Request: `{"v":1, "id":7, "token":"…", "cmd":"status"}`; `id` (optional, u64) is echoed in
 //! the response; `cmd` is one of `hello`, `status`, `engage`, `park`, `hold`, `resume`,
 //! `reset-fault`, `get-params`, `set-params` (with `"params": {…}`), `subscribe` (with
-//! `"rate_hz": x`), `unsubscribe`.
+//! `"rate_hz": x`), `unsubscribe`, `reset-stats`, `intensity` (with `"value": x`, 0 ≤ x ≤ 1).
 //!
 //! Response: `{"v":1, "id":7, "ok":true, "result":{…}}` or
 //! `{"v":1, "id":7, "ok":false, "error":{"code":"not_allowed_in_state", "message":"…"}}`.
@@ -33,7 +33,7 @@ pub const MAX_LINE_BYTES: usize = 64 * 1024;
 pub const MAX_SUBSCRIBE_HZ: f64 = 100.0;
 
 /// Every command name, as on the wire.
-pub const COMMANDS: [&str; 12] = [
+pub const COMMANDS: [&str; 13] = [
     "hello",
     "status",
     "engage",
@@ -46,6 +46,7 @@ pub const COMMANDS: [&str; 12] = [
     "subscribe",
     "unsubscribe",
     "reset-stats",
+    "intensity",
 ];
 
 /// One request line.
@@ -118,6 +119,12 @@ pub enum Command {
     /// the packet counters are kept), e.g. after a benchmark's warm-up. Answered with
     /// [`ResetStatsResult`] once the pipeline thread has reset them.
     ResetStats,
+    /// The master intensity: the whole motion scaled by `value` in `[0, 1]`, blended in over
+    /// one second, in any state (engaged included). Answered with [`IntensityResult`].
+    Intensity {
+        /// The new intensity.
+        value: f64,
+    },
 }
 
 impl Command {
@@ -136,6 +143,7 @@ impl Command {
             Command::Subscribe { .. } => "subscribe",
             Command::Unsubscribe => "unsubscribe",
             Command::ResetStats => "reset-stats",
+            Command::Intensity { .. } => "intensity",
         }
     }
 }
@@ -277,6 +285,15 @@ pub fn parse_request(line: &[u8]) -> Result<Request, RequestError> {
     }
     let req: Request = serde_json::from_value(value)
         .map_err(|e| RequestError::new(id, ErrorCode::BadRequest, e.to_string()))?;
+    if let Command::Intensity { value } = req.command {
+        if !(value.is_finite() && (0.0..=1.0).contains(&value)) {
+            return Err(RequestError::new(
+                id,
+                ErrorCode::InvalidParams,
+                format!("value = {value}: expected 0 ≤ value ≤ 1"),
+            ));
+        }
+    }
     if let Command::Subscribe { rate_hz } = req.command {
         if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= MAX_SUBSCRIBE_HZ) {
             return Err(RequestError::new(
@@ -442,6 +459,15 @@ pub struct ParamsResult {
     /// `set-params` only: the new values are being blended in (not yet fully effective).
     #[serde(default)]
     pub blending: bool,
+}
+
+/// Result of `intensity`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct IntensityResult {
+    /// The intensity being blended to.
+    pub target: f64,
+    /// The intensity in use when the request was taken (it reaches `target` within 1 s).
+    pub current: f64,
 }
 
 /// Result of `reset-stats`.
@@ -651,6 +677,7 @@ mod tests {
             Command::GetParams,
             Command::Unsubscribe,
             Command::ResetStats,
+            Command::Intensity { value: 0.6 },
         ] {
             let line = to_line(&Request::new(c.clone()));
             assert!(line.ends_with('\n'));
@@ -682,6 +709,15 @@ mod tests {
             code(r#"{"v":1,"cmd":"subscribe","rate_hz":1000}"#),
             ErrorCode::InvalidParams
         );
+        assert_eq!(
+            code(r#"{"v":1,"cmd":"intensity","value":1.5}"#),
+            ErrorCode::InvalidParams
+        );
+        assert_eq!(
+            code(r#"{"v":1,"cmd":"intensity","value":-0.1}"#),
+            ErrorCode::InvalidParams
+        );
+        assert_eq!(code(r#"{"v":1,"cmd":"intensity"}"#), ErrorCode::BadRequest);
         assert_eq!(
             code(r#"{"v":1,"cmd":"status","token":3}"#),
             ErrorCode::BadRequest

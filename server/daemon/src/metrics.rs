@@ -26,6 +26,10 @@
 //! | `motiond_loop_ticks` / `_overruns` / `_skipped_ticks` / `_caught_up_ticks` | counter | loop statistics |
 //! | `motiond_loop_lateness_seconds`, `motiond_loop_compute_seconds`, `motiond_host_to_command_latency_seconds` | histogram | loop statistics |
 //! | `motiond_limited_ticks` | counter | engine snapshot |
+//! | `motiond_limiter_acted_ticks` / `_acted_after_stall_or_start_ticks` | counter | engine snapshot |
+//! | `motiond_intensity` / `motiond_intensity_target` | gauge | engine snapshot |
+//! | `motiond_host_events{kind}` (pause, jump, restart) | counter | engine snapshot |
+//! | `motiond_host_event_active` | gauge (1 while the cue is faded out for an event) | engine snapshot |
 //! | `motiond_record_dropped` | counter | engine snapshot |
 //! | `motiond_uptime_seconds` | gauge | telemetry |
 //!
@@ -160,6 +164,56 @@ impl TelemetryCollector {
         )
     }
 
+    /// The limiter's split counts, the master intensity, the host events (issue 12).
+    fn cue(r: &Reading, enc: &mut DescriptorEncoder) -> fmt::Result {
+        let s = &r.snapshot;
+        counter(
+            enc,
+            "motiond_limiter_acted_ticks",
+            "Ticks the limiter changed a command outside the window after a start or a stall.",
+            s.limiter.acted_ticks,
+        )?;
+        counter(
+            enc,
+            "motiond_limiter_acted_after_stall_or_start_ticks",
+            "Ticks the limiter changed a command inside the window after a start or a stall.",
+            s.limiter.acted_after_stall_or_start_ticks,
+        )?;
+        gauge(
+            enc,
+            "motiond_intensity",
+            "The master intensity in use (0..1).",
+            s.intensity,
+        )?;
+        gauge(
+            enc,
+            "motiond_intensity_target",
+            "The master intensity blended to (0..1).",
+            s.intensity_target,
+        )?;
+        let e = &s.host_events;
+        let mut m = enc.encode_descriptor(
+            "motiond_host_events",
+            "Host events detected (faded out, never cued), by kind.",
+            None,
+            MetricType::Counter,
+        )?;
+        for (kind, n) in [
+            ("pause", e.pauses),
+            ("jump", e.jumps),
+            ("restart", e.restarts),
+        ] {
+            m.encode_family(&[("kind", kind)])?
+                .encode_counter::<NoLabelSet, u64, f64>(&n, None)?;
+        }
+        gauge(
+            enc,
+            "motiond_host_event_active",
+            "The cue is faded out for a host event (1) or not (0).",
+            f64::from(u8::from(s.host_event.is_some())),
+        )
+    }
+
     fn links(r: &Reading, enc: &mut DescriptorEncoder) -> fmt::Result {
         let h = &r.host;
         counter(
@@ -253,6 +307,7 @@ impl Collector for TelemetryCollector {
             return Ok(());
         };
         Self::engine(&r, &mut enc)?;
+        Self::cue(&r, &mut enc)?;
         Self::links(&r, &mut enc)?;
         Self::loop_stats(&r, &mut enc)
     }

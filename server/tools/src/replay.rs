@@ -147,6 +147,18 @@ impl Replayer {
         self.rig.engine().limited_ticks()
     }
 
+    /// What the engine counted (the daemon's `ctl status` keys): the limiter's ticks,
+    /// ordinary and after a start or a stall, and the host events.
+    pub fn engine_counts(&self) -> serde_json::Value {
+        let e = self.rig.engine();
+        let (l, h) = (e.limiter_counts(), e.host_events().counts());
+        serde_json::json!({
+            "limiter_acted_ticks": l.acted_ticks,
+            "limiter_acted_after_stall_or_start_ticks": l.acted_after_stall_or_start_ticks,
+            "host_events": {"pauses": h.pauses, "jumps": h.jumps, "restarts": h.restarts},
+        })
+    }
+
     /// The seed's trim option: iterate θ, φ in the engine's hold mode on `state` until the
     /// error signals vanish (at most [`MAX_TRIM_S`] of engine time), then resume.
     pub fn trim(&mut self, state: &AircraftState) -> Result<(), ReplayError> {
@@ -232,19 +244,35 @@ pub fn run(opts: &Options) -> anyhow::Result<ExitCode> {
     }
     stepped?;
     if let Some(r) = recorder {
-        print_fidelity(&r.summary(), opts.json)?;
+        print_fidelity(&r.summary(), &replayer.engine_counts(), opts.json)?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_fidelity(summary: &Summary, json: bool) -> anyhow::Result<()> {
+/// The summary, with the engine's own counts under `engine` (JSON) or as a last line.
+fn print_fidelity(summary: &Summary, engine: &serde_json::Value, json: bool) -> anyhow::Result<()> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if json {
-        serde_json::to_writer_pretty(&mut out, summary)?;
+        let mut v = serde_json::to_value(summary)?;
+        if let Some(m) = v.as_object_mut() {
+            m.insert("engine".into(), engine.clone());
+        }
+        serde_json::to_writer_pretty(&mut out, &v)?;
         writeln!(out)?;
     } else {
         print_summary(&mut out, summary)?;
+        let h = &engine["host_events"];
+        writeln!(
+            out,
+            "engine: limiter acted {} ticks (after a stall or a start {}); host events: \
+             pauses {}, jumps {}, restarts {}",
+            engine["limiter_acted_ticks"],
+            engine["limiter_acted_after_stall_or_start_ticks"],
+            h["pauses"],
+            h["jumps"],
+            h["restarts"]
+        )?;
     }
     Ok(())
 }

@@ -20,8 +20,8 @@ use motiond_config::ControlSection;
 use motiond_core::washout::WashoutParams;
 use motiond_protocol::control::{
     parse_request, to_line, token_matches, Command, ErrorCode, Event, EventKind, HelloResult,
-    ParamsResult, ResetStatsResult, Response, StateResult, SubscribeResult, MAX_SUBSCRIBE_HZ,
-    PROTOCOL_VERSION,
+    IntensityResult, ParamsResult, ResetStatsResult, Response, StateResult, SubscribeResult,
+    MAX_SUBSCRIBE_HZ, PROTOCOL_VERSION,
 };
 use serde_json::{Map, Value};
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
@@ -226,7 +226,11 @@ impl std::fmt::Display for Client {
 
 /// Whether a command changes the daemon's state (and is written to the audit trail).
 fn changes_state(c: &Command) -> bool {
-    state_command(c).is_some() || matches!(c, Command::SetParams { .. } | Command::ResetStats)
+    state_command(c).is_some()
+        || matches!(
+            c,
+            Command::SetParams { .. } | Command::ResetStats | Command::Intensity { .. }
+        )
 }
 
 pub(crate) async fn connection<S>(
@@ -424,7 +428,7 @@ fn state_command(c: &Command) -> Option<engine::Command> {
 
 fn ack_error(id: Option<u64>, e: AckError) -> Response {
     let code = match e {
-        AckError::BadParams => ErrorCode::InvalidParams,
+        AckError::BadParams | AckError::BadIntensity => ErrorCode::InvalidParams,
         _ => ErrorCode::NotAllowedInState,
     };
     Response::error(id, code, e.to_string())
@@ -482,6 +486,19 @@ async fn handle(ctx: &ControlContext, id: Option<u64>, cmd: Command) -> Response
             },
         ),
         Command::SetParams { params } => set_params(ctx, id, &snap, &params).await,
+        Command::Intensity { value } => {
+            match ctx.request(ControlRequest::SetIntensity(value)).await {
+                Ok(Ok(())) => Response::ok(
+                    id,
+                    &IntensityResult {
+                        target: value,
+                        current: ctx.snapshot().map_or(snap.intensity, |s| s.intensity),
+                    },
+                ),
+                Ok(Err(e)) => ack_error(id, e),
+                Err(msg) => Response::error(id, ErrorCode::Internal, msg),
+            }
+        }
         other => Response::error(
             id,
             ErrorCode::UnknownCommand,

@@ -51,6 +51,30 @@ pub fn build(reading: &Reading) -> Status {
     extra.insert("record_dropped".into(), Value::from(snap.record_dropped));
     extra.insert("caught_up_ticks".into(), Value::from(stats.caught_up));
     extra.insert("tick".into(), Value::from(snap.tick));
+    // Issue 12 item 1: the limiter's ticks, ordinary (0 on a realistic flight) and inside
+    // the window after a start or a stall (`motiond_engine::limiter_activity`).
+    extra.insert(
+        "limiter_acted_ticks".into(),
+        Value::from(snap.limiter.acted_ticks),
+    );
+    extra.insert(
+        "limiter_acted_after_stall_or_start_ticks".into(),
+        Value::from(snap.limiter.acted_after_stall_or_start_ticks),
+    );
+    // Issue 12 item 4: the master intensity and the host events.
+    extra.insert(
+        "intensity".into(),
+        serde_json::json!({"target": snap.intensity_target, "current": snap.intensity}),
+    );
+    extra.insert(
+        "host_events".into(),
+        serde_json::json!({
+            "pauses": snap.host_events.pauses,
+            "jumps": snap.host_events.jumps,
+            "restarts": snap.host_events.restarts,
+            "active": snap.host_event.map(|e| e.name()),
+        }),
+    );
     // Driver feedback refused by its source address or its sequence echo (issue 14 item 4).
     extra.insert(
         "driver_refused".into(),

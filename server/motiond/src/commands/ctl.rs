@@ -1,4 +1,5 @@
-//! `motiond ctl status|engage|park|hold|resume|reset|params|watch [--json] [--socket PATH |
+//! `motiond ctl status|engage|park|hold|resume|reset|params|watch|intensity [VALUE] [--json]
+//! [--socket PATH |
 //! --addr A [--token T | --token-file F]]`: talk to a running daemon over its control socket
 //! (the token also from `MOTIOND_CONTROL__TOKEN`) — by default the
 //! administrative Unix socket (`/run/motiond/control.sock`, root or the daemon's user; no
@@ -7,6 +8,8 @@
 //! `params` prints the washout parameters; `params --set KEY=VALUE…` (dotted keys, JSON
 //! values, e.g. `low_pass_x.k1=0.5`) changes them (only while parked or in hold). `watch` is
 //! a live view (one line per telemetry event, `--rate` Hz; `--json` prints the events).
+//! `intensity 0.6` sets the master intensity (0–1, blended in over a second, allowed while
+//! engaged); `intensity` alone prints the target and the current value.
 //! Exit status: 0 on success, 1 when the daemon refused the request, 2 when it cannot be
 //! reached.
 
@@ -24,6 +27,9 @@ pub struct Args {
     /// What to do.
     #[arg(value_enum)]
     pub action: Action,
+    /// With `intensity`: the new master intensity, 0..=1 (without it: print the intensity).
+    #[arg(allow_negative_numbers = true)]
+    pub value: Option<f64>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -68,6 +74,8 @@ pub enum Action {
     ResetStats,
     Params,
     Watch,
+    /// The master intensity (0–1): `intensity 0.6` sets it, `intensity` prints it.
+    Intensity,
 }
 
 fn set_path(root: &mut Map<String, Value>, key: &str, value: Value) {
@@ -142,6 +150,22 @@ fn human_status(s: &Status) -> String {
         out.push_str(&format!(
             "latency    host → command p50 {:.1} p99 {:.1} µs\n",
             lat.p50, lat.p99
+        ));
+    }
+    if let Some(k) = s.extra.get("intensity") {
+        out.push_str(&format!(
+            "intensity  target {} current {:.3}\n",
+            k.get("target").and_then(Value::as_f64).unwrap_or(f64::NAN),
+            k.get("current").and_then(Value::as_f64).unwrap_or(f64::NAN)
+        ));
+    }
+    if let Some(e) = s.extra.get("host_events") {
+        out.push_str(&format!(
+            "host events pauses {} jumps {} restarts {} active {}\n",
+            e["pauses"],
+            e["jumps"],
+            e["restarts"],
+            e.get("active").and_then(Value::as_str).unwrap_or("-")
         ));
     }
     out.push_str(&format!("pose cmd   {}\n", fmt3(&s.pose_cmd.to_array())));
@@ -277,6 +301,10 @@ pub fn run(mut args: Args) -> anyhow::Result<ExitCode> {
             params: parse_sets(&args.set)?,
         },
         Action::Watch => return watch(&mut client, &args),
+        Action::Intensity => match args.value {
+            Some(value) => Command::Intensity { value },
+            None => Command::Status,
+        },
     };
     let r = client.call(command)?;
     Ok(match args.action {
@@ -295,6 +323,21 @@ pub fn run(mut args: Args) -> anyhow::Result<ExitCode> {
             format!(
                 "loop statistics reset (after {} ticks)\n",
                 v.get("ticks_before").and_then(Value::as_u64).unwrap_or(0)
+            )
+        }),
+        Action::Intensity if args.value.is_none() => print_response(&r, args.json, |v| {
+            let k = v.get("intensity").unwrap_or(&Value::Null);
+            format!(
+                "intensity  target {} current {}\n",
+                k.get("target").and_then(Value::as_f64).unwrap_or(f64::NAN),
+                k.get("current").and_then(Value::as_f64).unwrap_or(f64::NAN)
+            )
+        }),
+        Action::Intensity => print_response(&r, args.json, |v| {
+            format!(
+                "intensity  target {} (from {}, blended over 1 s)\n",
+                v.get("target").and_then(Value::as_f64).unwrap_or(f64::NAN),
+                v.get("current").and_then(Value::as_f64).unwrap_or(f64::NAN)
             )
         }),
         _ => print_response(&r, args.json, state_human),

@@ -11,6 +11,13 @@
 //!
 //! Without `--rate` every recorded sample is sent at its own time (divided by `--speed`); with
 //! it, packets go out at that rate carrying the latest sample (sample and hold).
+//!
+//! What a host does that is not flight, to test the daemon's host-event detection (issue 12
+//! item 4): `--pause-at S --pause-for D` pauses the host at flight time `S` for `D` wall
+//! seconds (the sample at `S` again and again, its host time frozen; then the flight goes
+//! on from `S`, so its last `D` seconds are not sent); `--teleport-at S` resets the aircraft
+//! at `S`: its heading 90° further from then on, and a two-packet jolt of the gear onto the
+//! runway (`f_z` −3 g, a 2 rad/s roll rate).
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
@@ -79,6 +86,15 @@ pub struct Args {
     /// flight's rate, or --rate), e.g. while the base engages.
     #[arg(long, value_name = "S", default_value_t = 0.0)]
     pub lead_in: f64,
+    /// Pause the host at this flight time, s (with --pause-for).
+    #[arg(long, value_name = "S", requires = "pause_for")]
+    pub pause_at: Option<f64>,
+    /// Length of the pause, wall-clock s.
+    #[arg(long, value_name = "S", requires = "pause_at")]
+    pub pause_for: Option<f64>,
+    /// Teleport (reset) the aircraft at this flight time, s.
+    #[arg(long, value_name = "S")]
+    pub teleport_at: Option<f64>,
     /// Row-16 convention for --format xplane: 11 or 12.
     #[arg(long, default_value_t = 12)]
     pub xplane_version: u32,
@@ -129,6 +145,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     if !(args.lead_in.is_finite() && (0.0..=3600.0).contains(&args.lead_in)) {
         anyhow::bail!("--lead-in must be within 0..=3600 s, got {}", args.lead_in);
+    }
+    for (name, v) in [
+        ("--pause-at", args.pause_at),
+        ("--pause-for", args.pause_for),
+        ("--teleport-at", args.teleport_at),
+    ] {
+        if v.is_some_and(|v| !(v.is_finite() && (0.0..=86_400.0).contains(&v))) {
+            anyhow::bail!("{name} must be within 0..=86400 s, got {v:?}");
+        }
     }
     let xplane = XplaneVersion::from_number(args.xplane_version)
         .with_context(|| format!("--xplane-version {}: use 11 or 12", args.xplane_version))?;
@@ -270,6 +295,46 @@ impl<'a> Laps<'a> {
     }
 }
 
+/// The pause and the teleport of `--pause-at`, `--pause-for`, `--teleport-at`.
+struct Inject {
+    pause: Option<(f64, f64)>,
+    teleport_at: Option<f64>,
+    /// Packets of the teleport's jolt sent so far.
+    jolts: u32,
+}
+
+impl Inject {
+    /// The flight time to send at `offset` when a pause is set (frozen during it, shifted
+    /// after it).
+    fn pause_offset(&self, offset: f64) -> Option<f64> {
+        let (at, len) = self.pause?;
+        Some(if offset < at {
+            offset
+        } else if offset < at + len {
+            at
+        } else {
+            offset - len
+        })
+    }
+
+    /// The state sent at flight time `offset`: after the teleport, 90° further in heading,
+    /// with the jolt in its first two packets.
+    fn state(&mut self, offset: f64, s: &AircraftState) -> AircraftState {
+        let mut out = *s;
+        if self.teleport_at.is_some_and(|t| offset >= t) {
+            let mut att = out.attitude_rad.unwrap_or(out.rates_radps * 0.0);
+            att.z += std::f64::consts::FRAC_PI_2;
+            out.attitude_rad = Some(att);
+            if self.jolts < 2 {
+                self.jolts += 1;
+                out.specific_force_mps2.z = -3.0 * motiond_core::G;
+                out.rates_radps.x = 2.0;
+            }
+        }
+        out
+    }
+}
+
 fn stream(
     flight: &Flight,
     socket: &UdpSocket,
@@ -280,6 +345,11 @@ fn stream(
     let mut sequence = lead_in(flight, socket, args, &encoder, &mut buf);
     let start = Instant::now();
     let mut laps = Laps::new(flight, args, start);
+    let mut inject = Inject {
+        pause: args.pause_at.zip(args.pause_for),
+        teleport_at: args.teleport_at,
+        jolts: 0,
+    };
     let mut next_progress = 5.0;
     let mut flight_s = 0.0;
     loop {
@@ -294,8 +364,13 @@ fn stream(
         if due > now {
             std::thread::sleep(due - now);
         }
+        let (offset, index) = match inject.pause_offset(offset) {
+            Some(o) => (o, flight.index_at(o)),
+            None => (offset, index),
+        };
         let t_flight = flight.t[0] + offset + laps.laps as f64 * laps.lap_s;
-        let n = encoder.encode(sequence, t_flight, &flight.states[index], &mut buf);
+        let state = inject.state(offset, &flight.states[index]);
+        let n = encoder.encode(sequence, t_flight, &state, &mut buf);
         // A host simulation keeps sending when nobody listens; so does this.
         let _ = socket.send_to(&buf[..n], args.to);
         sequence = sequence.wrapping_add(1);
