@@ -870,6 +870,14 @@ fn item2_a_stall_during_the_engage_ramp_makes_no_velocity_step_on_the_commands_t
     let (gap, v, a) = check_time_axis(&d.tap.commands(), &d.limits);
     eprintln!("largest gap {gap} ticks; max velocity {v:.4} m/s, acceleration {a:.3} m/s²");
     assert!(gap >= 100, "the stall shows as a gap of {gap} ticks");
+    // The limiter's counts (issue 12 item 1): whatever it did after the stall is counted
+    // apart; in ordinary running it never acted; the two add up to `limited_ticks`.
+    let s = d.status().unwrap();
+    assert_eq!(u(&s["limiter_acted_ticks"]), 0, "{s:#}");
+    assert_eq!(
+        u(&s["limiter_acted_ticks"]) + u(&s["limiter_acted_after_stall_or_start_ticks"]),
+        u(&s["limited_ticks"])
+    );
     d.call("park").unwrap();
     d.wait_parked_commands(Duration::from_secs(15));
     d.finish();

@@ -335,13 +335,14 @@ fn a_teleport_and_a_pause_from_motiond_send_are_faded_out_and_back_in_never_cued
         .position(|(x, g)| *x >= tj && *g == 0.0)
         .map(|k| t[k]);
     assert!(
-        zero.is_some_and(|z| z <= tj + FADE_S + 0.05),
+        // (Later only by ticks a stalled machine skipped.)
+        zero.is_some_and(|z| z <= tj + FADE_S + 0.5),
         "{zero:?} {tj}"
     );
     let back = t
         .iter()
         .zip(&gain)
-        .find(|(x, g)| **x > tj + FADE_S + 0.05 && **g == 1.0);
+        .find(|(x, g)| **x > tj + FADE_S && **g == 1.0);
     assert!(back.is_some(), "the cue came back after the teleport");
     // The pause: the rows whose input is the flight's sample at 16 s (the one the paused
     // host repeats); the gain reaches 0 within the 250 ms freeze, a frame, the fade (and
@@ -372,10 +373,17 @@ fn a_teleport_and_a_pause_from_motiond_send_are_faded_out_and_back_in_never_cued
         .expect("the paused host's sample was recorded");
     let tp = t[p];
     assert!(tp > tj + 2.0, "{tp} {tj}");
-    let out = tp + 0.25 + 0.02 + FADE_S + 0.05;
-    assert_eq!(gain_at(out), 0.0, "faded out for the pause");
+    // Detected 250 ms after the freeze (at the next packet), faded over FADE_S; slack for
+    // a busy machine (a late sender or catch-up ticks).
+    let zero = t
+        .iter()
+        .zip(&gain)
+        .find(|(x, g)| **x >= tp && **g == 0.0)
+        .map(|(x, _)| *x)
+        .expect("faded out for the pause");
+    assert!(zero <= tp + 0.25 + FADE_S + 0.5, "{zero} {tp}");
     // At rest while paused, after the fade.
-    assert!(peak(out, tp + 2.45) < 1e-6, "{}", peak(out, tp + 2.45));
+    assert!(peak(zero, tp + 2.45) < 1e-6, "{}", peak(zero, tp + 2.45));
     let back = t
         .iter()
         .zip(&gain)

@@ -330,3 +330,48 @@ fn a_non_loopback_metrics_bind_needs_a_token_and_its_own_port() {
     assert_eq!(keys(&clash), ["metrics.bind"]);
     assert!(!Config::default().metrics.enabled, "off by default");
 }
+
+#[test]
+fn host_event_thresholds_are_checked_naming_their_keys() {
+    let c = from(
+        "[host_watchdog]\nfreeze_ms = 40\nattitude_jump_deg = 0.0\nforce_spike_g = 1.5\n\
+         rate_spike_radps = 25.0\ntime_jump_s = -1.0\n",
+    );
+    assert_eq!(
+        keys(&c),
+        [
+            "host_watchdog.freeze_ms",
+            "host_watchdog.attitude_jump_deg",
+            "host_watchdog.force_spike_g",
+            "host_watchdog.rate_spike_radps",
+            "host_watchdog.time_jump_s",
+        ]
+    );
+    let text = c.validate().unwrap_err().to_string();
+    assert!(
+        text.contains("host_watchdog.force_spike_g: 1.5 is outside [2, 30]"),
+        "{text}"
+    );
+    assert!(
+        text.contains("host_watchdog.attitude_jump_deg: 0 is outside (0, 180]"),
+        "{text}"
+    );
+    from(
+        "[host_watchdog]\nfreeze_ms = 50\nattitude_jump_deg = 180.0\nforce_spike_g = 2.0\n\
+         rate_spike_radps = 20.0\ntime_jump_s = 0.1\nresume_after_ms = 0\n",
+    )
+    .validate()
+    .unwrap();
+    // The defaults are the documented ones.
+    let w = Config::default().host_watchdog;
+    assert_eq!((w.freeze_ms, w.resume_after_ms), (250, 1000));
+    assert_eq!(
+        (
+            w.attitude_jump_deg,
+            w.force_spike_g,
+            w.rate_spike_radps,
+            w.time_jump_s
+        ),
+        (20.0, 10.0, 8.0, 1.0)
+    );
+}

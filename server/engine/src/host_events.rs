@@ -34,6 +34,9 @@
 //!   falls behind the previous one (the listener accepts a far-behind number as a sender
 //!   restart).
 //!
+//! A sample after a silence of the host-loss watchdog's timeout starts a new stream: the
+//! watchdog has faded the cue out, and the stream is compared with nothing before it.
+//!
 //! Pure: nanosecond arrival times from the caller, no clock, no allocation, `Copy`.
 
 use motiond_config::HostWatchdogSection;
@@ -57,6 +60,9 @@ pub struct HostEventParams {
     pub time_jump_s: f64,
     /// Normal samples for this long after an event before the cue fades back in, ns.
     pub resume_after_ns: u64,
+    /// A sample after a silence this long starts a new stream (the host-loss watchdog's
+    /// timeout: the watchdog has faded the cue out already), ns.
+    pub new_stream_after_ns: u64,
 }
 
 impl HostEventParams {
@@ -69,6 +75,7 @@ impl HostEventParams {
             rate_spike_radps: w.rate_spike_radps,
             time_jump_s: w.time_jump_s,
             resume_after_ns: w.resume_after_ms.saturating_mul(1_000_000),
+            new_stream_after_ns: w.timeout_ms.saturating_mul(1_000_000),
         }
     }
 }
@@ -206,7 +213,12 @@ impl HostEvents {
             self.motion_changed_ns = now;
             self.clock_changed_ns = now;
         }
-        let Some(prev) = self.last else {
+        // After a silence the watchdog has faded the cue out: a new stream (a host started
+        // again after a loss is no restart to detect), compared with nothing.
+        let prev = self
+            .last
+            .filter(|p| now.saturating_sub(p.arrival_ns) < self.params.new_stream_after_ns);
+        let Some(prev) = prev else {
             self.motion_changed_ns = now;
             self.clock_changed_ns = now;
             self.remember(h);

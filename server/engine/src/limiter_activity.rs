@@ -4,15 +4,18 @@
 //! start of the engine or a stall of the fixed-rate thread the limiter legitimately acts
 //! (its commands continue from where the legs are, the target has moved on).
 //!
-//! The window after a start or a stall: from the first tick after it until the first tick on
-//! which the limiter leaves the command unchanged (it has caught up with the target), at most
-//! [`RECOVERY_WINDOW_S`]. A stall is a wake-up more than [`STALL_PERIODS`] periods after the
-//! previous one, or grid ticks skipped. A limiter still acting after the window counts as
-//! ordinary.
+//! The window after a start or a stall: from the first tick after it until the limiter has
+//! left [`SETTLED_TICKS`] consecutive commands unchanged (it has caught up with the target:
+//! the catch-up ticks of a stall are covered), at most [`RECOVERY_WINDOW_S`]. A stall is a
+//! wake-up more than [`STALL_PERIODS`] periods after the previous one, or grid ticks
+//! skipped. A limiter still acting after the window counts as ordinary.
 
 /// Longest window after a start or a stall, s (the limiter crosses the whole 0.6 m stroke of
 /// the Langley base at 0.61 m/s in about a second; twice that).
 pub const RECOVERY_WINDOW_S: f64 = 2.0;
+
+/// The window closes after this many consecutive commands the limiter left unchanged.
+pub const SETTLED_TICKS: u32 = 10;
 
 /// A wake-up this many periods after the previous one is a stall.
 pub const STALL_PERIODS: u64 = 2;
@@ -40,6 +43,8 @@ pub struct LimiterActivity {
     window_ticks: u64,
     /// The window runs until this tick (exclusive), while the limiter has not caught up.
     window_end: Option<u64>,
+    /// Consecutive unchanged commands inside the window.
+    quiet: u32,
 }
 
 impl LimiterActivity {
@@ -50,6 +55,7 @@ impl LimiterActivity {
             counts: LimiterCounts::default(),
             window_ticks: window_ticks.max(1),
             window_end: None,
+            quiet: 0,
         }
     }
 
@@ -63,9 +69,11 @@ impl LimiterActivity {
     pub fn record(&mut self, tick: u64, event: bool, changed: bool) {
         if event {
             self.window_end = Some(tick.saturating_add(self.window_ticks));
+            self.quiet = 0;
         }
         let inside = self.window_end.is_some_and(|end| tick < end);
-        if !changed || !inside {
+        self.quiet = if changed { 0 } else { self.quiet + 1 };
+        if !inside || self.quiet >= SETTLED_TICKS {
             self.window_end = None;
         }
         match (changed, inside) {
@@ -87,17 +95,24 @@ mod tests {
         for k in 0..30 {
             a.record(k, k == 0, true);
         }
+        // A few unchanged commands do not close the window yet (catch-up ticks).
         a.record(30, false, false);
-        assert_eq!(a.counts().acted_after_stall_or_start_ticks, 30);
-        // Ordinary running: a limited tick is an ordinary one.
         a.record(31, false, true);
+        assert_eq!(a.counts().acted_after_stall_or_start_ticks, 31);
+        for k in 32..42 {
+            a.record(k, false, false);
+        }
+        // Ordinary running: a limited tick is an ordinary one.
+        a.record(42, false, true);
         assert_eq!(a.counts().acted_ticks, 1);
-        // A stall: 5 limited ticks inside its window.
-        for k in 100..105 {
+        // A stall: 4 limited ticks inside its window.
+        for k in 100..104 {
             a.record(k, k == 100, true);
         }
-        a.record(105, false, false);
-        a.record(106, false, true);
+        for k in 104..114 {
+            a.record(k, false, false);
+        }
+        a.record(114, false, true);
         assert_eq!(
             a.counts(),
             LimiterCounts {
@@ -117,9 +132,11 @@ mod tests {
         assert_eq!(a.counts().acted_after_stall_or_start_ticks, 10);
         assert_eq!(a.counts().acted_ticks, 15);
         // A start with nothing to limit closes the window at once.
-        let mut b = LimiterActivity::new(10);
-        b.record(0, true, false);
-        b.record(1, false, true);
+        let mut b = LimiterActivity::new(100);
+        for k in 0..10 {
+            b.record(k, k == 0, false);
+        }
+        b.record(10, false, true);
         assert_eq!(b.counts().acted_ticks, 1);
     }
 }

@@ -63,6 +63,35 @@ fn default_thresholds_are_the_documented_ones() {
     assert!((p.force_spike_mps2 - 10.0 * G).abs() < 1e-9);
     assert_eq!((p.rate_spike_radps, p.time_jump_s), (8.0, 1.0));
     assert_eq!(p.resume_after_ns, 1_000_000_000);
+    assert_eq!(p.new_stream_after_ns, 250_000_000);
+}
+
+#[test]
+fn a_host_starting_again_after_a_silence_is_a_new_stream_not_a_restart() {
+    let mut ev = events();
+    let mut host = Host::new(120.0);
+    for _ in 0..120 {
+        let t = host.t();
+        ev.observe(&host.sample(turn(t), t), false);
+    }
+    // 300 ms of silence (the watchdog's 250 ms timeout), then its clock from 0 again.
+    host.k += 36;
+    let mut again = host.sample(turn(0.0), 0.0);
+    again.sequence = Some(1000);
+    assert_eq!(ev.observe(&again, false), None);
+    assert_eq!(ev.gate(true), Gate::Open);
+    // Within the timeout the same is a restart.
+    let mut ev = events();
+    let mut host = Host::new(120.0);
+    for _ in 0..120 {
+        let t = host.t();
+        ev.observe(&host.sample(turn(t), t), false);
+    }
+    host.k += 20;
+    assert_eq!(
+        ev.observe(&host.sample(turn(0.0), 0.0), false),
+        Some(HostEvent::Restart)
+    );
 }
 
 #[test]
