@@ -31,6 +31,9 @@ use motiond_core::monitor::{FeltCue, PoseMonitor};
 use motiond_core::{AircraftState, Pose, G};
 
 use crate::following::FollowingBound;
+use crate::host_events::{Gate, HostEventParams, HostEvents};
+use crate::intensity::{Intensity, BLEND_S};
+use crate::limiter_activity::{LimiterActivity, LimiterCounts, RECOVERY_WINDOW_S, STALL_PERIODS};
 use crate::messages::{
     Ack, AckError, ControlMsg, ControlRequest, DriverCommand, FeedbackInput, HostInput,
     LoopSummary, RecordRow, Snapshot, ACK_RING,
@@ -155,6 +158,14 @@ pub struct Engine<C = LangleyWashout> {
     host_age_ms: Option<f64>,
     feedback_age_ms: Option<f64>,
     limited_ticks: u64,
+    /// The limiter's counts, ordinary and after a start or a stall (issue 12 item 1).
+    limiter_activity: LimiterActivity,
+    /// This tick is the first or follows a stall.
+    start_or_stall: bool,
+    /// Paused host, reset/teleport, replay restart (issue 12 item 4).
+    host_events: HostEvents,
+    /// The master intensity on the cue input.
+    intensity: Intensity,
     acks: [Option<Ack>; ACK_RING],
     acks_next: usize,
     last_tick: u64,
@@ -260,6 +271,10 @@ impl<C: Cueing> Engine<C> {
             host_age_ms: None,
             feedback_age_ms: None,
             limited_ticks: 0,
+            limiter_activity: LimiterActivity::new(params.ticks(RECOVERY_WINDOW_S)),
+            start_or_stall: true,
+            host_events: HostEvents::new(HostEventParams::from_section(&params.host_watchdog)),
+            intensity: Intensity::new(params.ticks(BLEND_S)),
             acks: [None; ACK_RING],
             acks_next: 0,
             last_tick: 0,
@@ -315,6 +330,21 @@ impl<C: Cueing> Engine<C> {
         self.limited_ticks
     }
 
+    /// Those ticks, ordinary and inside the window after a start or a stall.
+    pub fn limiter_counts(&self) -> LimiterCounts {
+        self.limiter_activity.counts()
+    }
+
+    /// The host-event detectors (counts, the event faded out for).
+    pub fn host_events(&self) -> &HostEvents {
+        &self.host_events
+    }
+
+    /// The master intensity.
+    pub fn intensity(&self) -> &Intensity {
+        &self.intensity
+    }
+
     fn feedback_fresh(&self) -> bool {
         self.feedback_age_ms
             .is_some_and(|age| age <= self.params.feedback_timeout_s() * 1000.0)
@@ -352,6 +382,9 @@ impl<C: Cueing> Engine<C> {
                 .command(self.last_tick, cmd, self.feedback_fresh() && self.live)
                 .map_err(AckError::Rejected),
             ControlRequest::SetParams(p) => self.set_params(p),
+            ControlRequest::SetIntensity(k) => {
+                self.intensity.set(k).map_err(|_| AckError::BadIntensity)
+            }
         };
         let ack = Ack { id: msg.id, result };
         self.acks[self.acks_next % ACK_RING] = Some(ack);
@@ -385,7 +418,10 @@ impl<C: Cueing> Engine<C> {
         inp: &TickInput,
         probe: &mut P,
     ) -> TickOutput {
+        let gap_ns = self.last_now_ns.map(|prev| inp.now_ns.saturating_sub(prev));
         let elapsed = self.elapsed_ticks(inp);
+        self.start_or_stall =
+            elapsed > 1 || gap_ns.is_none_or(|gap| gap > STALL_PERIODS.saturating_mul(self.dt_ns));
         self.last_tick = inp.tick;
         self.overrun_streak = inp.overrun_streak;
         self.driver_fault_bits = inp.feedback.map_or(0, |f| f.fault_bits);
@@ -602,10 +638,15 @@ impl<C: Cueing> Engine<C> {
             self.last_host_count = h.count;
             new_host_arrival_ns = Some(h.arrival_ns);
         }
+        let hold = self.supervisor.state() == State::Hold
+            || inp.host.is_some_and(|h| h.hold_request && self.host_live);
+        if let Some(h) = inp.host.filter(|_| new_host_arrival_ns.is_some()) {
+            // A host frozen in hold (the trim mode) is no pause.
+            self.host_events.observe(&h, hold);
+        }
+        self.intensity.step();
         self.input = inp.host.map(|h| h.state);
         self.cue_pose = if self.supervisor.cue_active() {
-            let hold = self.supervisor.state() == State::Hold
-                || inp.host.is_some_and(|h| h.hold_request && self.host_live);
             self.washout(inp.tick, hold, probe)
         } else {
             self.fade.reset();
@@ -621,8 +662,17 @@ impl<C: Cueing> Engine<C> {
         if self.cueing.hold() != hold {
             self.cueing.set_hold(hold);
         }
-        let (out, gain) = match (self.host_live, self.input) {
-            (true, Some(state)) => (self.cueing.step(&state), self.fade.step(true)),
+        // A host event closes the gate: the fade runs down on the last normal sample.
+        let gate = self.host_events.gate(self.fade.is_zero());
+        let (out, gain) = match (self.host_live, self.input, gate) {
+            (true, Some(state), Gate::Open) => (
+                self.cueing.step(&self.intensity.apply(&state)),
+                self.fade.step(true),
+            ),
+            (true, Some(_), Gate::Closed(held)) if !self.fade.is_zero() => (
+                self.cueing.step(&self.intensity.apply(&held)),
+                self.fade.step(false),
+            ),
             _ if self.fade.is_zero() => {
                 self.reset_cueing();
                 return self.blend_params(tick, Pose::NEUTRAL);
@@ -688,6 +738,8 @@ impl<C: Cueing> Engine<C> {
         }
         let (cmd, report) = self.limiter.step_over(&lengths, elapsed);
         self.limited_ticks += u64::from(report.limited_legs > 0);
+        self.limiter_activity
+            .record(tick, self.start_or_stall, report.limited_legs > 0);
         // NaN targets fail the comparison: never passed.
         let passed = cmd
             .iter()
@@ -814,6 +866,11 @@ impl<C: Cueing> Engine<C> {
             feedback_age_ms: self.feedback_age_ms,
             stats,
             limited_ticks: self.limited_ticks,
+            limiter: self.limiter_activity.counts(),
+            intensity: self.intensity.current(),
+            intensity_target: self.intensity.target(),
+            host_events: self.host_events.counts(),
+            host_event: self.host_events.active(),
             send_failures,
             record_dropped,
             acks: self.acks,
@@ -904,6 +961,9 @@ pub(crate) mod tests {
                     hold_request: false,
                     arrival_ns: now - (self.tick % 8) * 2_000_000,
                     count: self.host_count,
+                    // A native host at 62.5 Hz: its clock runs with its frames.
+                    host_time_s: Some(self.host_count as f64 / 62.5),
+                    sequence: None,
                 });
                 let out = self.engine.tick(&TickInput {
                     tick: self.tick,

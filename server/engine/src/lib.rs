@@ -10,6 +10,10 @@
 //!   generic over it, the Langley washout by default);
 //! - [`supervisor`]: the state machine that decides where the base should be;
 //! - [`fade`]: the cue fade of the host-loss watchdog;
+//! - [`host_events`]: a paused host, a reset or a teleport, a replay restart: detected and
+//!   faded out with that fade, never cued;
+//! - [`intensity`]: the master intensity on the cue input, blended over a second;
+//! - [`limiter_activity`]: the limiter's counts, ordinary and after a start or a stall;
 //! - [`limiter`]: the actuator command limiter applied to every command in every state;
 //! - [`seed`]: the limiter's seed from the driver's feedback (no command before it);
 //! - [`following`]: the velocity-aware following-error thresholds;
@@ -19,7 +23,10 @@ pub mod cueing;
 pub mod engine;
 pub mod fade;
 pub mod following;
+pub mod host_events;
+pub mod intensity;
 pub mod limiter;
+pub mod limiter_activity;
 pub mod messages;
 pub mod params;
 pub mod seed;
@@ -28,7 +35,10 @@ pub mod supervisor;
 pub use cueing::{CueOutput, Cueing, DefaultCueing, LangleyWashout};
 pub use engine::{Engine, TickInput, TickOutput, TickProbe, PASSED_TOLERANCE_M};
 pub use fade::CueFade;
+pub use host_events::{HostEvent, HostEventCounts, HostEventParams, HostEvents, JumpKind};
+pub use intensity::Intensity;
 pub use limiter::{Limiter, LimiterParams};
+pub use limiter_activity::{LimiterActivity, LimiterCounts};
 pub use messages::{
     Ack, AckError, Buckets, ControlMsg, ControlRequest, DriverCommand, FeedbackInput, HostInput,
     LoopSummary, Quantiles, RecordRow, Snapshot, ACK_RING, HISTOGRAM_BOUNDS_US,
