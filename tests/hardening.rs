@@ -1036,9 +1036,9 @@ fn item1_a_daemon_restarted_mid_flight_starts_where_the_base_is_and_parks_only_o
 
 /// Engage and park in 1 s each (minimum-jerk peak 1.1 m/s for the ≈ 0.6 m rise: the limiter
 /// holds the legs at 0.61 m/s for most of it, where the simulated servo lags ≈ 53 mm) with
-/// the default 50 mm / 250 ms threshold and `following_lag_s` as given; the fault, if any,
-/// and the largest commanded speed.
-fn saturated_engage_and_park(name: &str, lag_s: f64) -> (Value, f64) {
+/// the fixed part `error_m` of the threshold (default 50 mm), 250 ms, and `following_lag_s`
+/// as given; the fault, if any, and the largest commanded speed.
+fn saturated_engage_and_park(name: &str, error_m: f64, lag_s: f64) -> (Value, f64) {
     let d = Daemon::start(
         name,
         &Settings {
@@ -1048,7 +1048,9 @@ fn saturated_engage_and_park(name: &str, lag_s: f64) -> (Value, f64) {
             extra: String::new(),
             ..Settings::default()
         }
-        .with_safety(&format!("following_lag_s = {lag_s:?}")),
+        .with_safety(&format!(
+            "following_lag_s = {lag_s:?}\nfollowing_error_m = {error_m:?}"
+        )),
     );
     d.call("engage").expect("engage refused");
     let s = d.wait_for(Duration::from_secs(15), "engaged or a fault", |s| {
@@ -1071,14 +1073,16 @@ fn saturated_engage_and_park(name: &str, lag_s: f64) -> (Value, f64) {
 #[test]
 fn item14_a_stream_at_the_velocity_limit_is_no_following_error_and_a_frozen_base_still_is() {
     // The default (velocity-aware, 0.1 s): no fault, though the legs ran at the limit.
-    let (fault, v) = saturated_engage_and_park("lag-aware", 0.1);
+    let (fault, v) = saturated_engage_and_park("lag-aware", 0.05, 0.1);
     assert!(v >= 0.6, "the limiter was not saturated: {v} m/s");
     assert!(
         fault.is_null(),
         "a healthy servo lagging at 0.61 m/s faulted: {fault}"
     );
-    // The fixed 50 mm threshold of before (following_lag_s = 0) trips on the same stream.
-    let (fault, _) = saturated_engage_and_park("lag-fixed", 0.0);
+    // A fixed threshold below the servo's lag at the limit (following_lag_s = 0) trips on the
+    // same stream. 40 mm, not the old 50 mm: the lag is ≈ 53 mm, too close to 50 mm for a
+    // test that must fail on a loaded machine as surely as on an idle one.
+    let (fault, _) = saturated_engage_and_park("lag-fixed", 0.04, 0.0);
     assert_eq!(fault["kind"], "following_error", "{fault}");
 
     // A frozen base still faults: frozen at park, engaged. The threshold at 0.61 m/s is

@@ -76,7 +76,7 @@ pub struct FeasibilityLimits {
 
 /// Default [`FeasibilityLimits::stop_decel_fraction`]: a planned stop at a quarter of Table I's
 /// 0.6 g (≈ 1.5 m/s²).
-pub const DEFAULT_STOP_DECEL_FRACTION: f64 = 1.0;
+pub const DEFAULT_STOP_DECEL_FRACTION: f64 = 0.25;
 
 impl FeasibilityLimits {
     /// Table I's limits and a leg envelope on `geometry`'s stroke shrunk by `margin_m`, at
@@ -211,8 +211,11 @@ impl Feasibility {
         let l1 = &self.lengths[0];
         let v: [f64; 6] = std::array::from_fn(|i| (p[i] - p1[i]) / h);
         let t_stop = self.stop_time(&std::array::from_fn(|i| (l[i] - l1[i]) / h), &v);
-        if !(t_stop > 0.0) {
-            return t_stop == 0.0;
+        if t_stop.is_nan() {
+            return false;
+        }
+        if t_stop == 0.0 {
+            return true;
         }
         let reach = h + 0.5 * t_stop;
         // Legs along their own velocities (the leg envelope's model of a stop, with a gentler

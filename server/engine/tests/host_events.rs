@@ -91,7 +91,11 @@ impl Rig {
     }
 
     fn engage(&mut self, state: &mut impl FnMut(f64) -> (AircraftState, f64)) {
-        self.step(state);
+        // The engine is seeded from feedback (3 packets over ≥ 6 ms) before it takes an
+        // engage; 50 ticks are plenty at any rate used here.
+        for _ in 0..50 {
+            self.step(state);
+        }
         self.request(ControlRequest::Command(Command::Engage));
         while self.engine.supervisor().state() != State::Engaged {
             self.step(state);

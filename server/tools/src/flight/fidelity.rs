@@ -43,6 +43,7 @@ use motiond_core::limits::envelope::DEFAULT_LENGTH_MARGIN_M;
 use motiond_core::limits::StandardLimits;
 use motiond_core::pipeline::PipelineOutput;
 use motiond_core::G;
+use motiond_engine::limiter::LimiterReport;
 use motiond_engine::{Limiter, LimiterParams};
 use serde::Serialize;
 
@@ -240,6 +241,8 @@ pub struct FidelityRecorder {
     tilt_limit: Option<f64>,
     limiter_params: LimiterParams,
     limiter: Option<Limiter>,
+    /// The first step's lengths, until the replica limiter is seeded.
+    first_lengths: Option<[f64; 6]>,
     /// The output-limiter count comes from the engine ([`Self::set_output_limiter_ticks`]).
     engine_limiter: bool,
     input: [Vec<f64>; 6],
@@ -279,6 +282,7 @@ impl FidelityRecorder {
             tilt_limit: None,
             limiter_params,
             limiter: None,
+            first_lengths: None,
             engine_limiter: false,
             input: Default::default(),
             felt: Default::default(),
@@ -356,6 +360,7 @@ impl FidelityRecorder {
         self.limit_neg = limit_neg;
         self.limit_pos = limit_pos;
         self.limiter = None;
+        self.first_lengths = None;
         self.engine_limiter = false;
         self.prev_pose = None;
         self.prev_vel = None;
@@ -460,12 +465,24 @@ impl FidelityRecorder {
         self.prev_vel = Some(vel);
         self.violations.velocity += usize::from(vel_bad);
         self.violations.acceleration += usize::from(accel_bad);
-        // The daemon's output limiter, at rest at the first step's lengths.
+        // The daemon's output limiter, seeded at the second step with the first two steps'
+        // lengths and velocity (a flight entered from a trim is already moving), then
+        // checking every further step.
         let params = self.limiter_params;
-        let limiter = self
-            .limiter
-            .get_or_insert_with(|| Limiter::new(params, o.lengths_m));
-        let (_, report) = limiter.step(&o.lengths_m);
+        let report = match (self.limiter.as_mut(), self.first_lengths) {
+            (Some(limiter), _) => limiter.step(&o.lengths_m).1,
+            (None, None) => {
+                self.first_lengths = Some(o.lengths_m);
+                LimiterReport::default()
+            }
+            (None, Some(l0)) => {
+                let mut limiter = Limiter::new(params, o.lengths_m);
+                let v = std::array::from_fn(|i| (o.lengths_m[i] - l0[i]) / params.dt_s);
+                limiter.seed(o.lengths_m, v);
+                self.limiter = Some(limiter);
+                LimiterReport::default()
+            }
+        };
         if !self.engine_limiter {
             self.violations.output_limiter +=
                 usize::from(report.limited_legs > 0 || report.non_finite_target || report.fallback);
