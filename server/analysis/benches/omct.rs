@@ -6,7 +6,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use motiond_analysis::felt::FeltChain;
 use motiond_analysis::omct::{Input, InputSignal};
 use motiond_analysis::run::default_jobs;
-use motiond_analysis::system::{langley_pipeline, MotionSystem};
+use motiond_analysis::system::EngineSystem;
 use motiond_analysis::{run_points, Amplitudes, Settings};
 use motiond_core::washout::WashoutParams;
 
@@ -17,7 +17,7 @@ fn whole_omct(c: &mut Criterion) {
         b.iter(|| {
             run_points(
                 "table-v",
-                || langley_pipeline(WashoutParams::table_v(), 500.0),
+                || EngineSystem::langley(WashoutParams::table_v(), 500.0),
                 &Amplitudes::motiond(),
                 &Settings::default(),
                 default_jobs(),
@@ -29,7 +29,7 @@ fn whole_omct(c: &mut Criterion) {
 }
 
 fn one_step(c: &mut Criterion) {
-    let mut system = langley_pipeline(WashoutParams::table_v(), 500.0).unwrap();
+    let mut system = EngineSystem::langley(WashoutParams::table_v(), 500.0).unwrap();
     let mut chain = FeltChain::new(system.geometry(), 500.0, None).unwrap();
     let signal = InputSignal {
         input: Input::Pitch,
@@ -42,7 +42,7 @@ fn one_step(c: &mut Criterion) {
         b.iter(|| {
             let state = signal.state(k as f64 / 500.0);
             k += 1;
-            let out = system.step_flagged(&state);
+            let out = system.step(&state).unwrap();
             black_box(chain.step(&out.lengths_m).ok())
         })
     });

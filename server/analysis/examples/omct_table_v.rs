@@ -6,7 +6,7 @@
 
 use clap::Parser;
 use motiond_analysis::run::write_outputs;
-use motiond_analysis::system::pipeline_from_config;
+use motiond_analysis::system::EngineSystem;
 use motiond_analysis::{run, Args};
 use motiond_core::washout::Preset;
 
@@ -33,7 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if let Some(p) = preset {
             c.washout = p.params();
         }
-        pipeline_from_config(&c)
+        EngineSystem::from_config(&c)
     })?;
     let elapsed = t0.elapsed();
     if let Some(p) = preset {

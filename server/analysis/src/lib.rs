@@ -6,7 +6,8 @@
 //!
 //! ```text
 //! AircraftState (one OMCT input, ramped in)
-//!   → MotionSystem::step          six commanded actuator lengths (the engine, a black box)
+//!   → EngineSystem::step          the daemon's engine (washout, supervisor, output limiter):
+//!                                 six commanded actuator lengths
 //!   → [servo model]               with --servo: the simulated base's response
 //!   → inverse transform           Newton–Raphson, warm-started: the pose
 //!   → PoseMonitor                 backward differences, f = Tᵀ(a − g), body rates
@@ -16,7 +17,7 @@
 //!
 //! | module | job |
 //! |---|---|
-//! | [`system`] | the [`MotionSystem`] seam, its implementation for `MotionPipeline` |
+//! | [`system`] | [`EngineSystem`]: the daemon's engine, engaged, in simulated time |
 //! | [`felt`] | the felt cue from the commanded lengths |
 //! | [`omct`] | the ten tests, six inputs, twelve frequencies, the amplitudes |
 //! | [`fit`] | least-squares fit of the fundamental |
@@ -42,4 +43,4 @@ pub use measure::Settings;
 pub use omct::{frequencies, Amplitudes, Input, Test};
 pub use report::{Point, Report};
 pub use run::{run, run_points, Args};
-pub use system::{MotionSystem, SystemStep};
+pub use system::{EngineSystem, SystemStep};

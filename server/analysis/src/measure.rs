@@ -23,10 +23,12 @@ use nalgebra::Complex;
 
 use crate::error::OmctError;
 use crate::felt::FeltChain;
+use crate::felt::FeltSample;
 use crate::fit::FundamentalFit;
 use crate::limits::LimitUse;
 use crate::omct::{Channel, Input, InputSignal, Test, CHANNELS};
-use crate::system::MotionSystem;
+use crate::system::EngineSystem;
+use motiond_core::AircraftState;
 
 /// Gains below this are compared absolutely (`tolerance · GAIN_FLOOR`) by the block test.
 pub const GAIN_FLOOR: f64 = 0.01;
@@ -136,7 +138,7 @@ fn complex_gain(p: &[Complex<f64>; CHANNELS], test: Test) -> Complex<f64> {
 
 /// The values recorded at one step, in [`Channel::index`] order.
 #[inline]
-fn record(state: &motiond_core::AircraftState, s: &crate::felt::FeltSample) -> [f64; CHANNELS] {
+fn record(state: &AircraftState, s: &FeltSample) -> [f64; CHANNELS] {
     let f = state.specific_force_mps2;
     let w = state.rates_radps;
     let ff = s.felt.specific_force_mps2;
@@ -153,10 +155,80 @@ fn record(state: &motiond_core::AircraftState, s: &crate::felt::FeltSample) -> [
     v
 }
 
+/// The step counts of one point's schedule (see the module's doc).
+#[derive(Debug, Clone, Copy)]
+struct Schedule {
+    h: f64,
+    ramp_s: f64,
+    block_steps: u64,
+    first_fit_step: u64,
+    max_steps: u64,
+}
+
+impl Schedule {
+    fn new(settings: &Settings, omega: f64, rate: f64) -> Result<Schedule, OmctError> {
+        if !(rate.is_finite() && rate > 0.0) {
+            return Err(OmctError::BadRate { rate_hz: rate });
+        }
+        let h = 1.0 / rate;
+        let period = 2.0 * std::f64::consts::PI / omega;
+        let ramp_s = (settings.ramp_periods * period).max(settings.min_ramp_s);
+        let fit_start = ramp_s + (settings.settle_periods * period).max(settings.min_settle_s);
+        let block_periods = (settings.min_block_s / period).ceil().max(1.0);
+        Ok(Schedule {
+            h,
+            ramp_s,
+            block_steps: (block_periods * period / h).round() as u64,
+            first_fit_step: (fit_start / h).ceil() as u64,
+            max_steps: (settings.max_time_s / h).ceil() as u64,
+        })
+    }
+}
+
+/// One point's system, felt chain and limit monitor, stepped together.
+struct Rig<'a> {
+    system: &'a mut EngineSystem,
+    chain: &'a mut FeltChain,
+    limits: &'a mut LimitUse,
+    input: Input,
+    omega: f64,
+    limited_steps: u64,
+}
+
+impl Rig<'_> {
+    /// One step on `state`: the felt sample.
+    fn step(&mut self, state: &AircraftState, step: u64) -> Result<FeltSample, OmctError> {
+        let out = self.system.step(state)?;
+        if !out.lengths_m.iter().all(|l| l.is_finite()) {
+            return Err(OmctError::NonFiniteLength {
+                test: self.input.name(),
+                omega_radps: self.omega,
+                step,
+            });
+        }
+        self.limited_steps += u64::from(out.limited);
+        let sample = self
+            .chain
+            .step(&out.lengths_m)
+            .map_err(|source| OmctError::Inverse {
+                test: self.input.name(),
+                omega_radps: self.omega,
+                step,
+                source,
+            })?;
+        self.limits.observe(&out.lengths_m, &sample.pose);
+        Ok(sample)
+    }
+}
+
+/// The last block's phasors, their change from the block before, whether the block test was
+/// met and the steps run.
+type Blocks = ([Complex<f64>; CHANNELS], f64, bool, u64);
+
 /// Run one point on `system` (reset first) through `chain` (reset first), observing limits
 /// with `limits` (reset first).
-pub fn measure<S: MotionSystem + ?Sized>(
-    system: &mut S,
+pub fn measure(
+    system: &mut EngineSystem,
     chain: &mut FeltChain,
     limits: &mut LimitUse,
     input: Input,
@@ -165,82 +237,27 @@ pub fn measure<S: MotionSystem + ?Sized>(
     settings: &Settings,
 ) -> Result<Measurement, OmctError> {
     let rate = system.rate_hz();
-    if !(rate.is_finite() && rate > 0.0) {
-        return Err(OmctError::BadRate { rate_hz: rate });
-    }
-    let h = 1.0 / rate;
-    let period = 2.0 * std::f64::consts::PI / omega;
-    let ramp_s = (settings.ramp_periods * period).max(settings.min_ramp_s);
-    let fit_start = ramp_s + (settings.settle_periods * period).max(settings.min_settle_s);
-    let block_periods = (settings.min_block_s / period).ceil().max(1.0);
-    let block_steps = (block_periods * period / h).round() as u64;
-    let first_fit_step = (fit_start / h).ceil() as u64;
-    let max_steps = (settings.max_time_s / h).ceil() as u64;
+    let schedule = Schedule::new(settings, omega, rate)?;
     let signal = InputSignal {
         input,
         omega,
         amplitude,
-        ramp_s,
+        ramp_s: schedule.ramp_s,
     };
-    let tests = tests_of(input);
-    system.reset();
+    system.reset()?;
     chain.reset();
     limits.reset();
-
-    let mut limited_steps = 0u64;
-    let mut block_start = first_fit_step;
-    let mut fit = FundamentalFit::<CHANNELS>::new(omega, block_mid(block_start, block_steps, h));
-    let mut previous: Option<[Complex<f64>; CHANNELS]> = None;
-    let mut last: Option<([Complex<f64>; CHANNELS], f64)> = None;
-    let mut step = 0u64;
-    let converged = loop {
-        let t = step as f64 * h;
-        let state = signal.state(t);
-        let out = system.step_flagged(&state);
-        if !out.lengths_m.iter().all(|l| l.is_finite()) {
-            return Err(OmctError::NonFiniteLength {
-                test: input.name(),
-                omega_radps: omega,
-                step,
-            });
-        }
-        limited_steps += u64::from(out.limited);
-        let sample = chain
-            .step(&out.lengths_m)
-            .map_err(|source| OmctError::Inverse {
-                test: input.name(),
-                omega_radps: omega,
-                step,
-                source,
-            })?;
-        limits.observe(&out.lengths_m, &sample.pose);
-        if step >= block_start {
-            fit.add(t, &record(&state, &sample));
-        }
-        step += 1;
-        if step == block_start + block_steps {
-            let p = fit.phasors().ok_or(OmctError::SingularFit {
-                omega_radps: omega,
-                samples: fit.samples(),
-            })?;
-            let change = previous.map_or(f64::INFINITY, |q| max_change(&p, &q, tests));
-            last = Some((p, change));
-            if change <= settings.tolerance {
-                break true;
-            }
-            previous = Some(p);
-            block_start = step;
-            fit = FundamentalFit::new(omega, block_mid(block_start, block_steps, h));
-        }
-        if step >= max_steps && last.is_some() {
-            break false;
-        }
+    let mut rig = Rig {
+        system: &mut *system,
+        chain: &mut *chain,
+        limits: &mut *limits,
+        input,
+        omega,
+        limited_steps: 0,
     };
-    // `last` is set: the loop ends only after a block.
-    let (phasors, settle_change) = last.ok_or(OmctError::SingularFit {
-        omega_radps: omega,
-        samples: 0,
-    })?;
+    let (phasors, settle_change, converged, steps) =
+        run_blocks(&mut rig, &signal, &schedule, settings.tolerance)?;
+    let limited_steps = rig.limited_steps;
     let (limit_fraction, binding_limit) = limits.binding();
     Ok(Measurement {
         input,
@@ -252,9 +269,58 @@ pub fn measure<S: MotionSystem + ?Sized>(
         limit_fraction,
         binding_limit,
         limited_steps,
-        steps: step,
+        steps,
         rate_hz: rate,
     })
+}
+
+/// Step `signal` through `rig`, fitting consecutive blocks after the transient until the
+/// gains of the input's tests change by at most `tolerance` or the time is up.
+fn run_blocks(
+    rig: &mut Rig<'_>,
+    signal: &InputSignal,
+    schedule: &Schedule,
+    tolerance: f64,
+) -> Result<Blocks, OmctError> {
+    let (h, omega, block_steps) = (schedule.h, signal.omega, schedule.block_steps);
+    let tests = tests_of(signal.input);
+    let mut block_start = schedule.first_fit_step;
+    let mut fit = FundamentalFit::<CHANNELS>::new(omega, block_mid(block_start, block_steps, h));
+    let mut previous: Option<[Complex<f64>; CHANNELS]> = None;
+    let mut last: Option<([Complex<f64>; CHANNELS], f64)> = None;
+    let mut step = 0u64;
+    let converged = loop {
+        let t = step as f64 * h;
+        let state = signal.state(t);
+        let sample = rig.step(&state, step)?;
+        if step >= block_start {
+            fit.add(t, &record(&state, &sample));
+        }
+        step += 1;
+        if step == block_start + block_steps {
+            let p = fit.phasors().ok_or(OmctError::SingularFit {
+                omega_radps: omega,
+                samples: fit.samples(),
+            })?;
+            let change = previous.map_or(f64::INFINITY, |q| max_change(&p, &q, tests));
+            last = Some((p, change));
+            if change <= tolerance {
+                break true;
+            }
+            previous = Some(p);
+            block_start = step;
+            fit = FundamentalFit::new(omega, block_mid(block_start, block_steps, h));
+        }
+        if step >= schedule.max_steps && last.is_some() {
+            break false;
+        }
+    };
+    // `last` is set: the loop ends only after a block.
+    let (phasors, change) = last.ok_or(OmctError::SingularFit {
+        omega_radps: omega,
+        samples: 0,
+    })?;
+    Ok((phasors, change, converged, step))
 }
 
 fn block_mid(start: u64, steps: u64, h: f64) -> f64 {

@@ -17,7 +17,7 @@ use crate::limits::LimitUse;
 use crate::measure::{measure, Measurement, Settings};
 use crate::omct::{frequencies, Amplitudes, Input, Test};
 use crate::report::{Point, Report};
-use crate::system::MotionSystem;
+use crate::system::EngineSystem;
 
 /// `motiond omct [--config FILE] [--out DIR] [--json] [--servo] [--jobs N]`.
 #[derive(Debug, Clone, Default, PartialEq, clap::Args)]
@@ -49,11 +49,9 @@ pub fn default_jobs() -> usize {
 /// `motiond omct`: load the configuration, build one system per job with `system_factory`,
 /// run the 120 points, write `--out` if given, and return the report. The caller prints it
 /// ([`Report::to_json`] with `--json`, else [`Report::to_text`]).
-pub fn run<S, F, E>(args: &Args, system_factory: F) -> Result<Report, OmctError>
+pub fn run<F>(args: &Args, system_factory: F) -> Result<Report, OmctError>
 where
-    S: MotionSystem,
-    F: Fn(&Config) -> Result<S, E> + Sync,
-    E: Into<Box<dyn std::error::Error + Send + Sync + 'static>>,
+    F: Fn(&Config) -> Result<EngineSystem, OmctError> + Sync,
 {
     let config = motiond_config::load(args.config.as_deref())?;
     config.validate()?;
@@ -68,7 +66,7 @@ where
     let jobs = args.jobs.unwrap_or_else(default_jobs);
     let report = run_points(
         &name,
-        || system_factory(&config).map_err(|e| OmctError::System(e.into())),
+        || system_factory(&config),
         &Amplitudes::motiond(),
         &settings,
         jobs,
@@ -107,7 +105,7 @@ type WorkerResult = Result<(Vec<(usize, Measurement)>, f64), OmctError>;
 
 /// Run the 72 runs (six inputs × twelve frequencies) on `jobs` threads and assemble the
 /// 120-point report. `factory` is called once per thread.
-pub fn run_points<S, F>(
+pub fn run_points<F>(
     system_name: &str,
     factory: F,
     amplitudes: &Amplitudes,
@@ -115,8 +113,7 @@ pub fn run_points<S, F>(
     jobs: usize,
 ) -> Result<Report, OmctError>
 where
-    S: MotionSystem,
-    F: Fn() -> Result<S, OmctError> + Sync,
+    F: Fn() -> Result<EngineSystem, OmctError> + Sync,
 {
     settings.validate()?;
     if !amplitudes.is_valid() {
@@ -132,48 +129,14 @@ where
             work.push((input, k));
         }
     }
-    let next = AtomicUsize::new(0);
-    let abort = AtomicBool::new(false);
-    let jobs = jobs.clamp(1, work.len());
-    let worker = || -> WorkerResult {
-        let mut done = Vec::new();
-        let mut system = match factory() {
-            Ok(s) => s,
-            Err(e) => {
-                abort.store(true, Ordering::Relaxed);
-                return Err(e);
-            }
-        };
-        let rate = system.rate_hz();
-        let fail = |e: OmctError| {
-            abort.store(true, Ordering::Relaxed);
-            e
-        };
-        let mut chain =
-            FeltChain::new(system.geometry(), rate, settings.servo.as_ref()).map_err(fail)?;
-        let mut limits = LimitUse::new(system.geometry(), 1.0 / rate);
-        loop {
-            if abort.load(Ordering::Relaxed) {
-                break;
-            }
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            let Some(&(input, k)) = work.get(i) else {
-                break;
-            };
-            let m = measure(
-                &mut system,
-                &mut chain,
-                &mut limits,
-                input,
-                omegas[k],
-                amplitudes.of(input)[k],
-                settings,
-            )
-            .map_err(fail)?;
-            done.push((i, m));
-        }
-        Ok((done, rate))
+    let queue = Queue {
+        work: &work,
+        omegas: &omegas,
+        next: AtomicUsize::new(0),
+        abort: AtomicBool::new(false),
     };
+    let jobs = jobs.clamp(1, work.len());
+    let worker = || queue.worker(&factory, amplitudes, settings);
     let results: Vec<WorkerResult> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..jobs).map(|_| s.spawn(worker)).collect();
         handles
@@ -190,9 +153,68 @@ where
             measured[i] = Some(m);
         }
     }
+    Ok(Report {
+        system: system_name.to_owned(),
+        rate_hz,
+        servo: settings.servo.is_some(),
+        settings: *settings,
+        amplitudes: *amplitudes,
+        points: points(&measured, omegas.len())?,
+    })
+}
+
+/// The runs to do, shared by the worker threads.
+struct Queue<'a> {
+    work: &'a [(Input, usize)],
+    omegas: &'a [f64],
+    next: AtomicUsize,
+    abort: AtomicBool,
+}
+
+impl Queue<'_> {
+    /// One worker thread: its own system, felt chain and limit monitor, taking runs until
+    /// none is left (or another worker failed).
+    fn worker<F>(&self, factory: &F, amplitudes: &Amplitudes, settings: &Settings) -> WorkerResult
+    where
+        F: Fn() -> Result<EngineSystem, OmctError>,
+    {
+        let fail = |e: OmctError| {
+            self.abort.store(true, Ordering::Relaxed);
+            e
+        };
+        let mut done = Vec::new();
+        let mut system = factory().map_err(fail)?;
+        let rate = system.rate_hz();
+        let mut chain =
+            FeltChain::new(system.geometry(), rate, settings.servo.as_ref()).map_err(fail)?;
+        let mut limits = LimitUse::new(system.geometry(), 1.0 / rate);
+        while !self.abort.load(Ordering::Relaxed) {
+            let i = self.next.fetch_add(1, Ordering::Relaxed);
+            let Some(&(input, k)) = self.work.get(i) else {
+                break;
+            };
+            let m = measure(
+                &mut system,
+                &mut chain,
+                &mut limits,
+                input,
+                self.omegas[k],
+                amplitudes.of(input)[k],
+                settings,
+            )
+            .map_err(fail)?;
+            done.push((i, m));
+        }
+        Ok((done, rate))
+    }
+}
+
+/// The 120 points (ten tests × `n_omegas` frequencies) of the runs `measured`, indexed as
+/// the work list (frequency-major, inputs in [`Input::ALL`] order).
+fn points(measured: &[Option<Measurement>], n_omegas: usize) -> Result<Vec<Point>, OmctError> {
     let mut points = Vec::with_capacity(120);
     for test in Test::ALL {
-        for k in 0..omegas.len() {
+        for k in 0..n_omegas {
             let i = k * Input::ALL.len()
                 + Input::ALL
                     .iter()
@@ -223,12 +245,5 @@ where
             });
         }
     }
-    Ok(Report {
-        system: system_name.to_owned(),
-        rate_hz,
-        servo: settings.servo.is_some(),
-        settings: *settings,
-        amplitudes: *amplitudes,
-        points,
-    })
+    Ok(points)
 }

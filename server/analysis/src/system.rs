@@ -1,115 +1,124 @@
-//! The seam to the engine: [`MotionSystem`], aircraft state in, six commanded actuator
-//! lengths out, at a fixed rate.
+//! The motion system the OMCT measures: the daemon's engine ([`EngineSystem`]: washout,
+//! supervisor and output limiter, in simulated time against an ideal base, through
+//! `motiond replay`'s [`Replayer`]), aircraft state in, six commanded actuator lengths out,
+//! at a fixed rate.
 //!
-//! The OMCT sees nothing of the system but its commanded lengths (the felt cue is rebuilt
-//! from them by [`crate::felt`]), so the same test measures the bare washout pipeline
-//! (implemented here for [`MotionPipeline`]) and the daemon's engine (pipeline plus output
-//! limiter, implemented in `server/` once it is a library type).
+//! The OMCT sees nothing of the engine but its commanded lengths (the felt cue is rebuilt
+//! from them by [`crate::felt`]). Each point starts from the engine engaged at neutral with
+//! its washout at rest (a copy of one parked engine, engaged again), so a point's result
+//! does not depend on the points run before it. The host-loss fade brings the cue in over
+//! the first `host_watchdog.fade_s` of the run, inside the OMCT's own input ramp.
 
 use motiond_config::Config;
-use motiond_core::centroid::CentroidOffsets;
-use motiond_core::pipeline::MotionPipeline;
 use motiond_core::washout::WashoutParams;
 use motiond_core::{AircraftState, Geometry};
+use motiond_engine::EngineParams;
+use motiond_tools::replay::{ReplayError, Replayer};
 
 use crate::error::OmctError;
 
-/// One step of a [`MotionSystem`] with what the OMCT needs to judge it.
+/// One step of the engine with what the OMCT needs to judge it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SystemStep {
-    /// The commanded actuator lengths, m.
+    /// The commanded actuator lengths (after the output limiter), m.
     pub lengths_m: [f64; 6],
     /// A nonlinearity acted on this step (braking, a held angle, the length guard, input
-    /// saturation, the output limiter): the response is then not the linear one the OMCT
-    /// measures, and the point is flagged.
+    /// saturation, the tilt-rate limit, the output limiter): the response is then not the
+    /// linear one the OMCT measures, and the point is flagged.
     pub limited: bool,
 }
 
-/// A motion system at a fixed rate: the washout pipeline, or the daemon's whole engine.
-pub trait MotionSystem {
-    /// The fixed step rate, Hz.
-    fn rate_hz(&self) -> f64;
-
-    /// The base geometry the lengths are for (the felt cue is rebuilt from the lengths by
-    /// the inverse transform on it).
-    fn geometry(&self) -> &Geometry;
-
-    /// Back to rest at the neutral point.
-    fn reset(&mut self);
-
-    /// One step: the commanded actuator lengths, m.
-    fn step(&mut self, input: &AircraftState) -> [f64; 6];
-
-    /// One step with the flag of [`SystemStep::limited`]. The default calls [`step`] and
-    /// reports no limiting; implement it when the system knows.
-    ///
-    /// [`step`]: MotionSystem::step
-    fn step_flagged(&mut self, input: &AircraftState) -> SystemStep {
-        SystemStep {
-            lengths_m: self.step(input),
-            limited: false,
-        }
-    }
+/// The daemon's engine as a motion system.
+#[derive(Clone)]
+pub struct EngineSystem {
+    /// The engine seeded and parked, built once.
+    parked: Replayer,
+    /// The engine of the current point: a copy of `parked`, engaged.
+    engine: Replayer,
+    geometry: Geometry,
+    rate_hz: f64,
+    tilt_rate_limit_radps: Option<f64>,
 }
 
-impl MotionSystem for MotionPipeline {
-    fn rate_hz(&self) -> f64 {
-        MotionPipeline::rate_hz(self)
+fn engine_error(e: ReplayError) -> OmctError {
+    OmctError::System(Box::new(e))
+}
+
+impl EngineSystem {
+    /// The engine of `params`, engaged at neutral.
+    pub fn new(params: EngineParams) -> Result<EngineSystem, OmctError> {
+        let geometry = params.geometry.clone();
+        let rate_hz = params.rate_hz;
+        let tilt_rate_limit_radps = params.washout.tilt_rate_limit_radps;
+        let parked = Replayer::parked(params).map_err(engine_error)?;
+        let mut system = EngineSystem {
+            engine: parked.clone(),
+            parked,
+            geometry,
+            rate_hz,
+            tilt_rate_limit_radps,
+        };
+        system.reset()?;
+        Ok(system)
     }
 
-    fn geometry(&self) -> &Geometry {
-        MotionPipeline::geometry(self)
+    /// The engine a configuration describes (what `motiond run` builds: geometry, washout,
+    /// centroid offsets, rate, safety settings). The default configuration gives the
+    /// default preset (`motiond-1`) on the Langley base at 500 Hz with zero offsets.
+    pub fn from_config(config: &Config) -> Result<EngineSystem, OmctError> {
+        EngineSystem::new(EngineParams::from_config(config)?)
     }
 
-    fn reset(&mut self) {
-        MotionPipeline::reset(self);
+    /// The engine of the default configuration with `washout` on the Langley base at
+    /// Table V's neutral point, centroid offsets zero, at `rate_hz`.
+    pub fn langley(washout: WashoutParams, rate_hz: f64) -> Result<EngineSystem, OmctError> {
+        let defaults = EngineParams::from_config(&Config::default())?;
+        EngineSystem::new(EngineParams {
+            rate_hz,
+            geometry: Geometry::langley_default(),
+            washout,
+            offsets: Default::default(),
+            ..defaults
+        })
     }
 
-    fn step(&mut self, input: &AircraftState) -> [f64; 6] {
-        MotionPipeline::step(self, input).lengths_m
+    /// The fixed step rate, Hz.
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
     }
 
-    fn step_flagged(&mut self, input: &AircraftState) -> SystemStep {
-        let out = MotionPipeline::step(self, input);
+    /// The base geometry the lengths are for.
+    pub fn geometry(&self) -> &Geometry {
+        &self.geometry
+    }
+
+    /// Back to the engine engaged at neutral, its washout at rest.
+    pub fn reset(&mut self) -> Result<(), OmctError> {
+        self.engine.clone_from(&self.parked);
+        self.engine.engage().map_err(engine_error)
+    }
+
+    /// One engine tick on `input`: the commanded lengths and whether anything nonlinear
+    /// acted. An engine that leaves the cue (a fault) is an error.
+    pub fn step(&mut self, input: &AircraftState) -> Result<SystemStep, OmctError> {
+        let limited_before = self.engine.limited_ticks();
+        let (out, lengths_m) = self.engine.step_commanded(input).map_err(engine_error)?;
         let f = out.flags;
         // The tilt-rate limit (a departure, `motiond-1`) clamps the two tilt-coordination
         // rates without a flag: at the limit is limited.
-        let tilt_limited = self.params().tilt_rate_limit_radps.is_some_and(|l| {
+        let tilt_limited = self.tilt_rate_limit_radps.is_some_and(|l| {
             out.tilt_rates_radps[..2]
                 .iter()
                 .any(|r| r.abs() >= l * (1.0 - 1e-9))
         });
-        SystemStep {
-            lengths_m: out.lengths_m,
+        Ok(SystemStep {
+            lengths_m,
             limited: f.limited()
                 || f.any_braking()
                 || f.input_saturated
                 || f.input_rejected
-                || tilt_limited,
-        }
+                || tilt_limited
+                || self.engine.limited_ticks() != limited_before,
+        })
     }
-}
-
-/// The washout pipeline of `params` on the Langley base at Table V's neutral point, centroid
-/// offsets zero, at `rate_hz`.
-pub fn langley_pipeline(params: WashoutParams, rate_hz: f64) -> Result<MotionPipeline, OmctError> {
-    Ok(MotionPipeline::new(
-        Geometry::langley_default(),
-        params,
-        CentroidOffsets::default(),
-        rate_hz,
-    )?)
-}
-
-/// The washout pipeline a configuration describes (geometry, washout, centroid offsets,
-/// rate): what `motiond run` would build, without the output limiter. The default
-/// configuration gives the default preset (`motiond-1`) on the Langley base at 500 Hz with
-/// zero offsets.
-pub fn pipeline_from_config(config: &Config) -> Result<MotionPipeline, OmctError> {
-    Ok(MotionPipeline::new(
-        config.geometry()?,
-        config.washout,
-        config.centroid,
-        f64::from(config.pipeline.rate_hz),
-    )?)
 }

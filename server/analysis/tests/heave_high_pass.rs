@@ -16,7 +16,7 @@ use motiond_analysis::felt::FeltChain;
 use motiond_analysis::limits::LimitUse;
 use motiond_analysis::measure::{measure, Settings};
 use motiond_analysis::omct::{frequencies, Input, Test};
-use motiond_analysis::system::langley_pipeline;
+use motiond_analysis::system::EngineSystem;
 use motiond_core::washout::WashoutParams;
 use nalgebra::Complex;
 
@@ -52,7 +52,7 @@ fn heave_matches_the_discretised_high_pass_within_1_percent_and_1_degree() {
     let rate = 500.0;
     let h = 1.0 / rate;
     let params = pure_high_pass();
-    let mut system = langley_pipeline(params, rate).unwrap();
+    let mut system = EngineSystem::langley(params, rate).unwrap();
     let mut chain = FeltChain::new(system.geometry(), rate, None).unwrap();
     let mut limits = LimitUse::new(system.geometry(), h);
     let settings = Settings::default();

@@ -2,14 +2,14 @@
 //! every limit with no nonlinearity acting (the amplitudes' promise), the pitch channel's
 //! known resonance, and (ignored, release) the default schedule against a long one.
 
-use motiond_analysis::system::langley_pipeline;
+use motiond_analysis::system::EngineSystem;
 use motiond_analysis::{run_points, Amplitudes, Report, Settings, Test};
 use motiond_core::washout::WashoutParams;
 
 fn table_v(settings: &Settings, jobs: usize) -> Report {
     run_points(
         "table-v",
-        || langley_pipeline(WashoutParams::table_v(), 500.0),
+        || EngineSystem::langley(WashoutParams::table_v(), 500.0),
         &Amplitudes::motiond(),
         settings,
         jobs,

@@ -162,6 +162,18 @@ impl<B: SimulatedBase, C: Cueing> Rig<B, C> {
             .result
     }
 
+    /// New cueing parameters (the daemon's `set-params`: parked or in hold only), handled
+    /// before the next tick.
+    pub fn set_params(&mut self, params: C::Params) -> Result<(), AckError> {
+        self.requests += 1;
+        self.engine
+            .handle(ControlMsg {
+                id: self.requests,
+                request: ControlRequest::SetParams(params),
+            })
+            .result
+    }
+
     /// One tick with `host` as the newest host sample (arrived now), or none.
     pub fn tick(&mut self, host: Option<&AircraftState>) -> TickOutput {
         self.tick_probed(host, &mut ())

@@ -89,6 +89,8 @@ pub struct Replayer {
 pub enum ReplayError {
     #[error("{0}")]
     Engine(#[from] EngineError),
+    #[error("the engine refused the washout parameters: {0}")]
+    Params(String),
     #[error("the engine did not engage (state {0})")]
     NotEngaged(&'static str),
     #[error("the engine left the cue at step {step} (state {state}{fault})")]
@@ -102,23 +104,47 @@ pub enum ReplayError {
 impl Replayer {
     /// The engine of `params`, engaged at neutral with its washout at rest.
     pub fn new(params: EngineParams) -> Result<Replayer, ReplayError> {
-        let engage_ticks = params.ticks(params.safety.engage_s);
+        let mut replayer = Replayer::parked(params)?;
+        replayer.engage()?;
+        Ok(replayer)
+    }
+
+    /// The engine of `params`, seeded by the ideal base and parked (not engaged yet): a
+    /// template to clone for many replays (`motiond tune`: new washout parameters with
+    /// [`Replayer::set_washout`], then [`Replayer::engage`]).
+    pub fn parked(params: EngineParams) -> Result<Replayer, ReplayError> {
         let mut rig = Rig::new(Engine::new(params)?, IdealBase);
         rig.tick(None);
-        if rig.command(Command::Engage).is_err() {
-            let state = rig.engine().supervisor().state();
+        Ok(Replayer { rig })
+    }
+
+    /// New washout parameters through the engine's `set-params` path (parked or in hold).
+    pub fn set_washout(&mut self, params: WashoutParams) -> Result<(), ReplayError> {
+        self.rig
+            .set_params(params)
+            .map_err(|e| ReplayError::Params(e.to_string()))
+    }
+
+    /// Engage a parked engine and run until it is engaged at neutral, its washout at rest.
+    pub fn engage(&mut self) -> Result<(), ReplayError> {
+        let engage_ticks = {
+            let p = self.rig.engine().params();
+            p.ticks(p.safety.engage_s)
+        };
+        if self.rig.command(Command::Engage).is_err() {
+            let state = self.rig.engine().supervisor().state();
             return Err(ReplayError::NotEngaged(state.name()));
         }
         // The engage ramp, then the limiter catching up; no host sample, so the washout is
         // reset on every tick and starts from rest.
         for _ in 0..engage_ticks.saturating_mul(4).max(1000) {
-            if rig.engine().supervisor().state() == State::Engaged {
-                return Ok(Replayer { rig });
+            if self.rig.engine().supervisor().state() == State::Engaged {
+                return Ok(());
             }
-            rig.tick(None);
+            self.rig.tick(None);
         }
         Err(ReplayError::NotEngaged(
-            rig.engine().supervisor().state().name(),
+            self.rig.engine().supervisor().state().name(),
         ))
     }
 
@@ -129,17 +155,32 @@ impl Replayer {
 
     /// One engine tick on `state`; the washout's output of this tick.
     pub fn step(&mut self, state: &AircraftState) -> Result<PipelineOutput, ReplayError> {
+        self.step_commanded(state).map(|(o, _)| o)
+    }
+
+    /// [`Replayer::step`], with the lengths the engine commanded this tick (after the
+    /// output limiter), m.
+    pub fn step_commanded(
+        &mut self,
+        state: &AircraftState,
+    ) -> Result<(PipelineOutput, [f64; 6]), ReplayError> {
         let mut washout = None;
-        self.rig
+        let tick = self
+            .rig
             .tick_probed(Some(state), &mut |o: &PipelineOutput| washout = Some(*o));
-        washout.ok_or_else(|| {
-            let sup = self.rig.engine().supervisor();
-            ReplayError::LeftCue {
-                step: self.rig.tick_index(),
-                state: sup.state().name(),
-                fault: sup.fault().map_or(String::new(), |f| format!(": {f}")),
-            }
-        })
+        match washout {
+            Some(o) => Ok((o, tick.command.lengths_m)),
+            None => Err(self.left_cue()),
+        }
+    }
+
+    fn left_cue(&self) -> ReplayError {
+        let sup = self.rig.engine().supervisor();
+        ReplayError::LeftCue {
+            step: self.rig.tick_index(),
+            state: sup.state().name(),
+            fault: sup.fault().map_or(String::new(), |f| format!(": {f}")),
+        }
     }
 
     /// Ticks in which the limiter changed a leg.

@@ -15,7 +15,7 @@ fn flight() -> Flight {
 }
 
 fn bench(c: &mut Criterion) {
-    let base = Base::default_at(500.0);
+    let base = Base::default_at(500.0).expect("the default settings");
     let flight = flight();
     let params = WashoutParams::motiond_default();
     let mut ev = Evaluator::new(&base, flight.steps(500.0)).expect("valid default");

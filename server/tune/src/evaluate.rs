@@ -1,85 +1,64 @@
 //! Fast evaluation: a candidate parameter set replayed over the flights in process, exactly as
-//! `motiond replay` runs them ([`motiond_tools::flight::drive`]: trim, 500 Hz steps with the
-//! 60 Hz samples held), scored by the replay's own fidelity statistics
-//! ([`motiond_tools::flight::fidelity`]). The flights are parsed once; each job owns one
-//! [`Evaluator`] (one washout, one recorder whose buffers are sized once), so a step
-//! allocates nothing.
+//! `motiond replay` runs them: the daemon's engine ([`Replayer`]: washout, supervisor and
+//! output limiter, in simulated time against an ideal base), engaged, the seed's trim on
+//! the first sample, then one step every `1/rate` with the flight's samples held
+//! ([`StepTimes`]). Scored by the replay's own fidelity statistics
+//! ([`motiond_tools::flight::fidelity`]), the output limiter's count taken from the engine.
+//!
+//! The flights are parsed once; each job owns one [`Evaluator`]: a parked engine built
+//! once, copied for each run (no heap in the engine, so the copy allocates nothing), given
+//! the candidate through the engine's `set-params` path and engaged; one recorder whose
+//! buffers are sized once. A step allocates nothing.
 
 use std::path::{Path, PathBuf};
 
-use motiond_core::centroid::CentroidOffsets;
+use motiond_config::{Config, ConfigError};
 use motiond_core::limits::StandardLimits;
-use motiond_core::pipeline::MotionPipeline;
-use motiond_core::washout::{ParamsError, WashoutParams};
+use motiond_core::washout::WashoutParams;
 use motiond_core::Geometry;
-use motiond_engine::LimiterParams;
-use motiond_tools::flight::drive::{drive, StepTimes, Washout};
-use motiond_tools::flight::fidelity::{
-    FidelityRecorder, Summary, LIMITER_ACCEL_MPS2, LIMITER_VELOCITY_MPS,
-};
+use motiond_engine::{EngineParams, LimiterParams};
+use motiond_tools::flight::drive::StepTimes;
+use motiond_tools::flight::fidelity::{FidelityRecorder, Summary};
 use motiond_tools::flight::{read_flight, FlightError, FlightSample};
+use motiond_tools::replay::{ReplayError, Replayer};
 
-use motiond_core::limits::envelope::{LegEnvelope, DEFAULT_LENGTH_MARGIN_M};
-
-/// A washout the tuner can drive: [`Washout`] plus a new parameter set from rest.
-pub trait Tunable: Washout {
-    /// Take `params` and return to rest (neutral, filters at rest, hold off).
-    fn configure(&mut self, params: &WashoutParams) -> Result<(), ParamsError>;
-}
-
-impl Tunable for MotionPipeline {
-    fn configure(&mut self, params: &WashoutParams) -> Result<(), ParamsError> {
-        self.set_params(*params)?;
-        self.reset();
-        MotionPipeline::set_hold(self, false);
-        Ok(())
-    }
-}
-
-/// The base and loop a candidate is flown on: what `motiond run` would use.
+/// The base and loop a candidate is flown on: the engine settings `motiond run` would use
+/// (one conversion from the configuration, [`EngineParams::from_config`]).
 #[derive(Debug, Clone)]
 pub struct Base {
-    pub geometry: Geometry,
-    pub offsets: CentroidOffsets,
-    pub rate_hz: f64,
-    /// The daemon's output limiter (its envelope is also the feasibility stage's).
-    pub limiter: LimiterParams,
+    /// The engine's settings; their washout parameters are replaced by each candidate's.
+    pub engine: EngineParams,
 }
 
 impl Base {
-    /// The Langley base at `rate_hz` with the daemon's default safety settings.
-    pub fn default_at(rate_hz: f64) -> Base {
-        let geometry = Geometry::langley_default();
-        Base {
-            limiter: LimiterParams {
-                lo_m: geometry.l_min() + DEFAULT_LENGTH_MARGIN_M,
-                hi_m: geometry.l_max() - DEFAULT_LENGTH_MARGIN_M,
-                velocity_limit_mps: LIMITER_VELOCITY_MPS,
-                accel_limit_mps2: LIMITER_ACCEL_MPS2,
-                dt_s: 1.0 / rate_hz,
+    /// The Langley base at `rate_hz` with the daemon's default settings (what `motiond
+    /// replay` runs).
+    pub fn default_at(rate_hz: f64) -> Result<Base, ConfigError> {
+        let defaults = EngineParams::from_config(&Config::default())?;
+        Ok(Base {
+            engine: EngineParams {
+                rate_hz,
+                geometry: Geometry::langley_default(),
+                ..defaults
             },
-            geometry,
-            offsets: CentroidOffsets::default(),
-            rate_hz,
-        }
+        })
     }
 
-    /// A pipeline on this base with `params`, its feasibility stage holding the limiter's
-    /// envelope (as the engine sets it).
-    pub fn pipeline(&self, params: &WashoutParams) -> Result<MotionPipeline, ParamsError> {
-        let mut p =
-            MotionPipeline::new(self.geometry.clone(), *params, self.offsets, self.rate_hz)?;
-        let mut limits = *p.feasibility_limits();
-        let l = &self.limiter;
-        limits.legs = LegEnvelope {
-            lo_m: l.lo_m,
-            hi_m: l.hi_m,
-            velocity_limit_mps: l.velocity_limit_mps,
-            accel_limit_mps2: l.accel_limit_mps2,
-            dt_s: l.dt_s,
-        };
-        p.set_feasibility_limits(limits);
-        Ok(p)
+    /// The settings of a validated configuration.
+    pub fn from_config(config: &Config) -> Result<Base, ConfigError> {
+        Ok(Base {
+            engine: EngineParams::from_config(config)?,
+        })
+    }
+
+    /// The engine's rate, Hz.
+    pub fn rate_hz(&self) -> f64 {
+        self.engine.rate_hz
+    }
+
+    /// The daemon's output limiter (its envelope is also the feasibility stage's).
+    pub fn limiter(&self) -> LimiterParams {
+        self.engine.limiter()
     }
 }
 
@@ -113,36 +92,32 @@ impl Flight {
     }
 }
 
-/// One job's washout and recorder.
-pub struct Evaluator<W: Tunable = MotionPipeline> {
-    washout: W,
+/// One job's engine and recorder.
+pub struct Evaluator {
+    /// The engine seeded and parked, built once.
+    parked: Replayer,
+    /// The engine of the current run: a copy of `parked`.
+    engine: Replayer,
     recorder: FidelityRecorder,
-    rate_hz: f64,
 }
 
-impl Evaluator<MotionPipeline> {
+impl Evaluator {
     /// An evaluator on `base`, its buffers sized for `max_steps` (the longest flight).
-    pub fn new(base: &Base, max_steps: usize) -> Result<Evaluator, ParamsError> {
-        let washout = base.pipeline(&WashoutParams::default())?;
-        Ok(Evaluator::with_washout(washout, base, max_steps))
-    }
-}
-
-impl<W: Tunable> Evaluator<W> {
-    /// An evaluator driving `washout` on `base`.
-    pub fn with_washout(washout: W, base: &Base, max_steps: usize) -> Evaluator<W> {
+    pub fn new(base: &Base, max_steps: usize) -> Result<Evaluator, ReplayError> {
+        let parked = Replayer::parked(base.engine.clone())?;
+        let g = &base.engine.geometry;
         let mut recorder = FidelityRecorder::new(
-            base.rate_hz,
-            (base.geometry.l_min(), base.geometry.l_max()),
+            base.rate_hz(),
+            (g.l_min(), g.l_max()),
             StandardLimits::table_i(),
         )
-        .with_limiter(base.limiter);
+        .with_limiter(base.limiter());
         recorder.reserve(max_steps);
-        Evaluator {
-            washout,
+        Ok(Evaluator {
+            engine: parked.clone(),
+            parked,
             recorder,
-            rate_hz: base.rate_hz,
-        }
+        })
     }
 
     /// Replay `flight` with `params`; the summary (delays only when `with_delay`).
@@ -151,26 +126,32 @@ impl<W: Tunable> Evaluator<W> {
         params: &WashoutParams,
         flight: &Flight,
         with_delay: bool,
-    ) -> Result<Summary, ParamsError> {
+    ) -> Result<Summary, ReplayError> {
         self.replay(params, flight)?;
         Ok(self.recorder.summary_with(with_delay))
     }
 
     /// Replay `flight` with `params` into the recorder, nothing else (what the benchmark
-    /// times); the recorder is left holding the run.
-    pub fn replay(&mut self, params: &WashoutParams, flight: &Flight) -> Result<(), ParamsError> {
-        self.washout.configure(params)?;
+    /// times); the recorder is left holding the run. An engine that refuses the
+    /// parameters, does not engage or leaves the cue (a fault) is an error.
+    pub fn replay(&mut self, params: &WashoutParams, flight: &Flight) -> Result<(), ReplayError> {
+        self.engine.clone_from(&self.parked);
+        self.engine.set_washout(*params)?;
+        self.engine.engage()?;
         self.recorder.clear();
         self.recorder
             .set_tilt_rate_limit(params.tilt_rate_limit_radps);
-        let recorder = &mut self.recorder;
-        drive(
-            &mut self.washout,
-            &flight.samples,
-            self.rate_hz,
-            true,
-            |_, out| recorder.push(out),
-        );
+        let Some(first) = flight.samples.first() else {
+            return Ok(());
+        };
+        self.engine.trim(&first.state)?;
+        let limited_before = self.engine.limited_ticks();
+        for (_, i) in StepTimes::new(&flight.samples, self.engine.step_s()) {
+            let out = self.engine.step(&flight.samples[i].state)?;
+            self.recorder.push(&out);
+        }
+        self.recorder
+            .set_output_limiter_ticks(self.engine.limited_ticks() - limited_before);
         Ok(())
     }
 

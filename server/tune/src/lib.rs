@@ -26,7 +26,6 @@ use std::time::{Duration, Instant};
 
 use cmaes::{CMAESOptions, DVector};
 use motiond_core::washout::{Preset, WashoutParams};
-use motiond_engine::LimiterParams;
 use motiond_tools::flight::fidelity::Summary;
 use motiond_tools::flight::params::load_params;
 
@@ -131,6 +130,8 @@ pub enum TuneError {
     BadArgument(String),
     #[error("invalid washout parameters: {0}")]
     Params(#[from] motiond_core::washout::ParamsError),
+    #[error("the engine: {0}")]
+    Replay(#[from] motiond_tools::replay::ReplayError),
     #[error(
         "no candidate (the start included) kept every flight inside the limits; nothing written"
     )]
@@ -254,38 +255,63 @@ pub fn run(args: Args) -> Result<Outcome, TuneError> {
 
 /// Resolve the arguments: base, start, space, weights, flights (every error before any work).
 pub fn prepare(args: &Args) -> Result<Problem, TuneError> {
-    let (base, config_washout) = match &args.config {
-        Some(path) => {
-            let cfg = |message: String| TuneError::Config {
-                path: path.display().to_string(),
-                message,
-            };
-            let c = motiond_config::load_with_env(Some(path), &Default::default())
-                .map_err(|e| cfg(e.to_string()))?;
-            c.validate().map_err(|e| cfg(e.to_string()))?;
-            let geometry = c.geometry().map_err(|e| cfg(e.to_string()))?;
-            let rate_hz = f64::from(c.pipeline.rate_hz);
-            let base = Base {
-                limiter: LimiterParams {
-                    lo_m: geometry.l_min() + c.safety.length_margin_m,
-                    hi_m: geometry.l_max() - c.safety.length_margin_m,
-                    velocity_limit_mps: c.safety.velocity_limit_mps,
-                    accel_limit_mps2: c.safety.accel_limit_mps2,
-                    dt_s: 1.0 / rate_hz,
-                },
-                geometry,
-                offsets: motiond_core::centroid::CentroidOffsets {
-                    pilot_from_cg_m: c.centroid.pilot_from_cg_m,
-                    centroid_from_pilot_m: c.centroid.centroid_from_pilot_m,
-                },
-                rate_hz,
-            };
-            (base, Some(c.washout))
-        }
-        None => (Base::default_at(500.0), None),
+    let (mut base, config_washout) = load_base(args.config.as_deref())?;
+    let (start, start_name) = resolve_start(args, config_washout, &mut base)?;
+    start.validate_for_rate(base.rate_hz())?;
+    let space = space::select(&args.params).map_err(TuneError::UnknownParam)?;
+    let mut weights = Weights::default();
+    weights.apply(&args.weights).map_err(TuneError::Weight)?;
+    if !(args.sigma.is_finite() && args.sigma > 0.0) {
+        return Err(TuneError::BadArgument(format!(
+            "--sigma must be positive, got {}",
+            args.sigma
+        )));
+    }
+    if args.jobs == Some(0) {
+        return Err(TuneError::BadArgument("--jobs must be at least 1".into()));
+    }
+    let training = read_flights(&args.flights)?;
+    let holdout = read_flights(&args.holdouts)?;
+    if !args.list && training.is_empty() {
+        return Err(TuneError::NoFlights);
+    }
+    Ok(Problem {
+        base,
+        start,
+        start_name,
+        space,
+        weights,
+        training,
+        holdout,
+    })
+}
+
+/// The engine's settings of `--config` (and its `[washout]`), else the defaults at 500 Hz.
+fn load_base(config: Option<&Path>) -> Result<(Base, Option<WashoutParams>), TuneError> {
+    let Some(path) = config else {
+        let base = Base::default_at(500.0).map_err(|e| TuneError::Internal(e.to_string()))?;
+        return Ok((base, None));
     };
-    let mut base = base;
-    let (start, start_name) = match (&args.from, config_washout) {
+    let cfg = |message: String| TuneError::Config {
+        path: path.display().to_string(),
+        message,
+    };
+    let c = motiond_config::load_with_env(Some(path), &Default::default())
+        .map_err(|e| cfg(e.to_string()))?;
+    c.validate().map_err(|e| cfg(e.to_string()))?;
+    let base = Base::from_config(&c).map_err(|e| cfg(e.to_string()))?;
+    Ok((base, Some(c.washout)))
+}
+
+/// The starting parameters and what they are: `--from` (a preset or a file, whose centroid
+/// offsets apply without `--config`), else the configuration's `[washout]`, else the
+/// default preset.
+fn resolve_start(
+    args: &Args,
+    config_washout: Option<WashoutParams>,
+    base: &mut Base,
+) -> Result<(WashoutParams, String), TuneError> {
+    Ok(match (&args.from, config_washout) {
         (Some(from), _) => match Preset::from_name(from) {
             Some(p) => (p.params(), format!("preset {}", p.name())),
             None => {
@@ -295,7 +321,7 @@ pub fn prepare(args: &Args) -> Result<Problem, TuneError> {
                         message: format!("{e} (a preset is one of table-v, default, motiond-1)"),
                     })?;
                 if args.config.is_none() {
-                    base.offsets = offsets;
+                    base.engine.offsets = offsets;
                 }
                 (
                     params,
@@ -311,45 +337,20 @@ pub fn prepare(args: &Args) -> Result<Problem, TuneError> {
             let p = Preset::default();
             (p.params(), format!("preset {}", p.name()))
         }
-    };
-    start.validate_for_rate(base.rate_hz)?;
-    let space = space::select(&args.params).map_err(TuneError::UnknownParam)?;
-    let mut weights = Weights::default();
-    weights.apply(&args.weights).map_err(TuneError::Weight)?;
-    if !(args.sigma.is_finite() && args.sigma > 0.0) {
-        return Err(TuneError::BadArgument(format!(
-            "--sigma must be positive, got {}",
-            args.sigma
-        )));
-    }
-    if args.jobs == Some(0) {
-        return Err(TuneError::BadArgument("--jobs must be at least 1".into()));
-    }
-    let read = |paths: &[PathBuf]| -> Result<Vec<Flight>, TuneError> {
-        paths
-            .iter()
-            .map(|p| {
-                Flight::read(p).map_err(|source| TuneError::Flight {
-                    path: p.display().to_string(),
-                    source,
-                })
-            })
-            .collect()
-    };
-    let training = read(&args.flights)?;
-    let holdout = read(&args.holdouts)?;
-    if !args.list && training.is_empty() {
-        return Err(TuneError::NoFlights);
-    }
-    Ok(Problem {
-        base,
-        start,
-        start_name,
-        space,
-        weights,
-        training,
-        holdout,
     })
+}
+
+/// Read every flight of `paths`.
+fn read_flights(paths: &[PathBuf]) -> Result<Vec<Flight>, TuneError> {
+    paths
+        .iter()
+        .map(|p| {
+            Flight::read(p).map_err(|source| TuneError::Flight {
+                path: p.display().to_string(),
+                source,
+            })
+        })
+        .collect()
 }
 
 /// Score `params` on `flights` with one evaluator (delays skipped).
@@ -384,7 +385,7 @@ pub fn fidelity(
         .training
         .iter()
         .chain(&problem.holdout)
-        .map(|f| f.steps(problem.base.rate_hz))
+        .map(|f| f.steps(problem.base.rate_hz()))
         .max()
         .unwrap_or(0);
     let mut ev = Evaluator::new(&problem.base, max_steps)?;
@@ -400,13 +401,81 @@ pub fn fidelity(
     Ok(out)
 }
 
+/// The counters the objective updates from every job.
+struct Progress {
+    started: Instant,
+    evals: AtomicUsize,
+    rejected: AtomicUsize,
+    bar: indicatif::ProgressBar,
+}
+
+impl Progress {
+    /// A progress bar for `evaluations` (hidden with `--quiet`).
+    fn new(started: Instant, evaluations: usize, quiet: bool) -> Progress {
+        let bar = if quiet {
+            indicatif::ProgressBar::hidden()
+        } else {
+            let b = indicatif::ProgressBar::new(evaluations as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "tune {bar:30} {pos}/{len} evals  {msg}  [{elapsed_precise}, eta {eta}]",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b.enable_steady_tick(Duration::from_millis(250));
+            b
+        };
+        Progress {
+            started,
+            evals: AtomicUsize::new(0),
+            rejected: AtomicUsize::new(0),
+            bar,
+        }
+    }
+
+    /// One evaluation done with `value`.
+    fn count(&self, value: f64) {
+        if value >= objective::REJECTED {
+            self.rejected.fetch_add(1, Ordering::Relaxed);
+        }
+        self.evals.fetch_add(1, Ordering::Relaxed);
+        self.bar.inc(1);
+    }
+
+    /// After a generation: the best so far and the rate on the bar (or one log line when
+    /// the bar is hidden but not quiet).
+    fn report(&self, generation: usize, best: Option<f64>, start: f64, quiet: bool) {
+        let n = self.evals.load(Ordering::Relaxed);
+        let rate_eps = n as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
+        let message = match best {
+            Some(v) => format!("best J {v:.4} (start {start:.4}), {rate_eps:.1} evals/s"),
+            None => format!("no feasible candidate yet, {rate_eps:.1} evals/s"),
+        };
+        if self.bar.is_hidden() && !quiet {
+            // Not a terminal (a log): one line per generation instead of the bar.
+            eprintln!(
+                "tune: generation {generation}, {n} evals ({} rejected): {message}",
+                self.rejected.load(Ordering::Relaxed)
+            );
+        }
+        self.bar.set_message(message);
+    }
+}
+
+/// How the generations ended: the best feasible point, generations run, interrupted.
+struct Searched {
+    best: Option<(f64, Vec<f64>)>,
+    generations: usize,
+    interrupted: bool,
+}
+
 /// The CMA-ES search.
 pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<Tuned, TuneError> {
     let started = Instant::now();
     let jobs = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
     });
-    let rate = problem.base.rate_hz;
+    let rate = problem.base.rate_hz();
     let max_steps = problem
         .training
         .iter()
@@ -429,23 +498,9 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
         .collect();
     let objective_before = objective::objective(&training_before, &problem.weights);
 
-    let space = &problem.space;
-    let evals = AtomicUsize::new(0);
-    let rejected = AtomicUsize::new(0);
-    let bar = if args.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(args.evaluations as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "tune {bar:30} {pos}/{len} evals  {msg}  [{elapsed_precise}, eta {eta}]",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b.enable_steady_tick(Duration::from_millis(250));
-        b
-    };
+    let progress = Progress::new(started, args.evaluations, args.quiet);
     let stop = AtomicBool::new(false);
+    let space = &problem.space;
     let objective_fn = |u: &DVector<f64>| -> f64 {
         let params = space::apply(space, &problem.start, u.as_slice());
         let value = if params.validate_for_rate(rate).is_err() {
@@ -457,11 +512,7 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
                 Err(_) => objective::INVALID,
             }
         };
-        if value >= objective::REJECTED {
-            rejected.fetch_add(1, Ordering::Relaxed);
-        }
-        evals.fetch_add(1, Ordering::Relaxed);
-        bar.inc(1);
+        progress.count(value);
         value
     };
     let mut options = CMAESOptions::new(space::coordinates(space, &problem.start), args.sigma)
@@ -473,11 +524,43 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
     let mut cmaes = options
         .build(objective_fn)
         .map_err(|e| TuneError::BadArgument(format!("CMA-ES options: {e:?}")))?;
-
-    let mut best: Option<(f64, Vec<f64>)> = (objective_before < objective::REJECTED)
+    let start_point = (objective_before < objective::REJECTED)
         .then(|| (objective_before, space::coordinates(space, &problem.start)));
-    let mut interrupted = false;
+    let searched = generations(
+        &mut cmaes,
+        &pool,
+        start_point,
+        &progress,
+        objective_before,
+        args,
+        interrupt,
+    );
+    stop.store(true, Ordering::SeqCst);
+    progress.bar.finish_and_clear();
+    drop(cmaes);
+    finish(
+        problem,
+        args,
+        jobs,
+        before,
+        objective_before,
+        searched,
+        &progress,
+    )
+}
+
+/// Run generations until the evaluations are spent, CMA-ES terminates or Ctrl-C.
+fn generations<F: cmaes::ParallelObjectiveFunction + Send>(
+    cmaes: &mut cmaes::CMAES<F>,
+    pool: &rayon::ThreadPool,
+    mut best: Option<(f64, Vec<f64>)>,
+    progress: &Progress,
+    objective_before: f64,
+    args: &Args,
+    interrupt: &AtomicBool,
+) -> Searched {
     let mut generations = 0;
+    let mut interrupted = false;
     loop {
         if interrupt.load(Ordering::SeqCst) {
             interrupted = true;
@@ -496,33 +579,33 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
                 best = Some((ind.value, ind.point.as_slice().to_vec()));
             }
         }
-        let n = evals.load(Ordering::Relaxed);
-        let rate_eps = n as f64 / started.elapsed().as_secs_f64().max(1e-9);
-        let message = match &best {
-            Some((v, _)) => {
-                format!("best J {v:.4} (start {objective_before:.4}), {rate_eps:.1} evals/s")
-            }
-            None => format!("no feasible candidate yet, {rate_eps:.1} evals/s"),
-        };
-        if bar.is_hidden() && !args.quiet {
-            // Not a terminal (a log): one line per generation instead of the bar.
-            eprintln!(
-                "tune: generation {generations}, {n} evals ({} rejected): {message}",
-                rejected.load(Ordering::Relaxed)
-            );
-        }
-        bar.set_message(message);
-        if done.is_some() || n >= args.evaluations {
+        let best_value = best.as_ref().map(|(v, _)| *v);
+        progress.report(generations, best_value, objective_before, args.quiet);
+        if done.is_some() || progress.evals.load(Ordering::Relaxed) >= args.evaluations {
             break;
         }
     }
-    stop.store(true, Ordering::SeqCst);
-    bar.finish_and_clear();
-    drop(cmaes);
-    let Some((objective_after, u)) = best else {
+    Searched {
+        best,
+        generations,
+        interrupted,
+    }
+}
+
+/// The best point's parameters and every flight's fidelity before and after.
+fn finish(
+    problem: &Problem,
+    args: &Args,
+    jobs: usize,
+    before: Vec<(String, &'static str, Summary)>,
+    objective_before: f64,
+    searched: Searched,
+    progress: &Progress,
+) -> Result<Tuned, TuneError> {
+    let Some((objective_after, u)) = searched.best else {
         return Err(TuneError::NoFeasible);
     };
-    let mut params = space::apply(space, &problem.start, &u);
+    let mut params = space::apply(&problem.space, &problem.start, &u);
     params.preset = problem.start.preset;
     let after = fidelity(problem, &params)?;
     let flights = before
@@ -539,13 +622,13 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
         params,
         objective_before,
         objective_after,
-        evaluations: evals.load(Ordering::Relaxed),
-        rejected: rejected.load(Ordering::Relaxed),
-        generations,
-        wall_s: started.elapsed().as_secs_f64(),
+        evaluations: progress.evals.load(Ordering::Relaxed),
+        rejected: progress.rejected.load(Ordering::Relaxed),
+        generations: searched.generations,
+        wall_s: progress.started.elapsed().as_secs_f64(),
         jobs,
         seed: args.seed,
-        interrupted,
+        interrupted: searched.interrupted,
         flights,
     })
 }

@@ -20,7 +20,7 @@ pub fn print_space(out: &mut impl Write, p: &Problem) -> std::io::Result<()> {
          WashoutParams::validate_for_rate at {} Hz):",
         p.space.len(),
         p.start_name,
-        p.base.rate_hz
+        p.base.rate_hz()
     )?;
     writeln!(
         out,
@@ -203,14 +203,15 @@ pub fn toml_document(p: &Problem, t: &Tuned, args: &Args) -> Result<String, toml
     };
     let _ = writeln!(s, "# training flights: {}", names(&p.training));
     let _ = writeln!(s, "# hold-out flights: {}", names(&p.holdout));
+    let limiter = p.base.limiter();
     let _ = writeln!(
         s,
         "# base: {} Hz, output limiter {:.3} … {:.3} m, {} m/s, {:.3} m/s²",
-        p.base.rate_hz,
-        p.base.limiter.lo_m,
-        p.base.limiter.hi_m,
-        p.base.limiter.velocity_limit_mps,
-        p.base.limiter.accel_limit_mps2
+        p.base.rate_hz(),
+        limiter.lo_m,
+        limiter.hi_m,
+        limiter.velocity_limit_mps,
+        limiter.accel_limit_mps2
     );
     let _ = writeln!(s, "#");
     let _ = writeln!(s, "# fidelity before → after:");

@@ -101,7 +101,18 @@ macro_rules! param {
 /// (the feasibility stage holds the real limits), the lead (zero), the tilt-rate limit (a
 /// perception limit, not a taste), the trim and derivative settings.
 pub fn all() -> Vec<Param> {
-    vec![
+    [
+        heave_and_tilt_filters(),
+        shaping_filters(),
+        rate_scales_and_translational_washout(),
+        limit_factors_and_high_passes(),
+    ]
+    .concat()
+}
+
+/// The heave high-pass and the surge and sway tilt low-passes.
+fn heave_and_tilt_filters() -> [Param; 9] {
+    [
         param!(
             "vertical_high_pass.k_z1",
             0.1,
@@ -174,6 +185,12 @@ pub fn all() -> Vec<Param> {
             "sway tilt low-pass ω_n, rad/s",
             low_pass_y.omega_n_radps
         ),
+    ]
+}
+
+/// The pitch, roll and yaw rate-shaping filters.
+fn shaping_filters() -> [Param; 9] {
+    [
         param!(
             "shaping_pitch.k1",
             0.01,
@@ -246,6 +263,12 @@ pub fn all() -> Vec<Param> {
             "yaw loop double integral, 1/s",
             shaping_yaw.k3_per_s
         ),
+    ]
+}
+
+/// The rate scales and the translational washout.
+fn rate_scales_and_translational_washout() -> [Param; 9] {
+    [
         param!(
             "rate_scale[0]",
             0.05,
@@ -318,6 +341,12 @@ pub fn all() -> Vec<Param> {
             "z washout stiffness b_3, 1/s²",
             washout_b_per_s2[2]
         ),
+    ]
+}
+
+/// The limit factors and the surge and sway high-passes.
+fn limit_factors_and_high_passes() -> [Param; 9] {
+    [
         param!(
             "limit_factor[0]",
             1.0,

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use motiond_analysis::run::write_outputs;
-use motiond_analysis::system::pipeline_from_config;
+use motiond_analysis::system::EngineSystem;
 use motiond_core::washout::Preset;
 
 /// Arguments of `motiond omct`.
@@ -37,7 +37,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         if let Some(p) = preset {
             c.washout = p.params();
         }
-        pipeline_from_config(&c)
+        EngineSystem::from_config(&c)
     })?;
     if let Some(p) = preset {
         report.system = format!("preset {}", p.name());

@@ -1,55 +1,10 @@
-//! Driving a washout with a recorded flight, the way `motiond replay` does (and `motiond
-//! tune`, which must score exactly what replay shows):
-//!
-//! - the seed's trim option first ([`run_trim`]): hold mode on the first sample until the
-//!   error signals vanish, at most [`MAX_TRIM_S`] of pipeline time, not recorded;
-//! - then one step every `h = 1/rate` from the first sample's time to the last's, the input
-//!   held between samples: the latest sample at or before the step's time ([`StepTimes`]).
-//!   A 60 Hz flight at 500 Hz gives each sample to 8 or 9 consecutive steps.
-//!
-//! The centroid offsets, the rate-derivative filter and the input guard are the pipeline's
-//! own ([`motiond_core::pipeline`]), so everything else is the same as in the daemon.
-
-use motiond_core::pipeline::{MotionPipeline, PipelineOutput};
-use motiond_core::AircraftState;
+//! The step times of a flight replayed at a fixed rate, as `motiond replay` and `motiond
+//! tune` step the engine ([`crate::replay::Replayer`]): one step every `h = 1/rate` from the
+//! first sample's time to the last's, the input held between samples: the latest sample at
+//! or before the step's time ([`StepTimes`]). A 60 Hz flight at 500 Hz gives each sample to
+//! 8 or 9 consecutive steps.
 
 use super::FlightSample;
-
-/// Longest hold-mode pre-roll of the trim option, s of pipeline time.
-pub const MAX_TRIM_S: f64 = 120.0;
-
-/// A washout to drive: one fixed step per call, and the seed's hold (trim) mode. Implemented
-/// for core's [`MotionPipeline`]; the engine's cueing stage or a model of another base can be
-/// driven the same way.
-pub trait Washout {
-    /// One fixed step with `input` (allocation-free in every implementation used here).
-    fn step(&mut self, input: &AircraftState) -> PipelineOutput;
-    /// Enter or leave the hold (trim) mode.
-    fn set_hold(&mut self, hold: bool);
-}
-
-impl Washout for MotionPipeline {
-    fn step(&mut self, input: &AircraftState) -> PipelineOutput {
-        MotionPipeline::step(self, input)
-    }
-
-    fn set_hold(&mut self, hold: bool) {
-        MotionPipeline::set_hold(self, hold);
-    }
-}
-
-/// The seed's trim option: iterate θ, φ in hold mode on `state` until the error signals
-/// vanish (at most [`MAX_TRIM_S`] of pipeline time at `rate_hz`), then leave the hold mode.
-pub fn run_trim<W: Washout + ?Sized>(washout: &mut W, state: &AircraftState, rate_hz: f64) {
-    washout.set_hold(true);
-    let max_steps = (MAX_TRIM_S * rate_hz).ceil() as u64;
-    for _ in 0..max_steps {
-        if washout.step(state).flags.trim_converged {
-            break;
-        }
-    }
-    washout.set_hold(false);
-}
 
 /// The steps of a replay: `(t, i)` for `t = t₀ + k·h` up to the last sample's time (1e-9 s
 /// slack), `i` the index of the latest sample at or before `t` (1e-12 s slack).
@@ -100,30 +55,10 @@ impl Iterator for StepTimes<'_> {
     }
 }
 
-/// Trim (unless `trim` is false) and run the whole flight through `washout` at `rate_hz`,
-/// calling `each` with every step's time and output.
-pub fn drive<W: Washout + ?Sized>(
-    washout: &mut W,
-    flight: &[FlightSample],
-    rate_hz: f64,
-    trim: bool,
-    mut each: impl FnMut(f64, &PipelineOutput),
-) {
-    let Some(first) = flight.first() else {
-        return;
-    };
-    if trim {
-        run_trim(washout, &first.state, rate_hz);
-    }
-    for (t, i) in StepTimes::new(flight, 1.0 / rate_hz) {
-        let out = washout.step(&flight[i].state);
-        each(t, &out);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use motiond_core::AircraftState;
 
     fn sample(t_s: f64) -> FlightSample {
         FlightSample {

@@ -7,8 +7,8 @@
 //! - [`recorded`]: [`Flight`], a flight laid out for streaming and sample-and-hold (used by
 //!   `motiond send`, the demo and the benchmarks), and the bundled sample flight.
 //! - [`fidelity`]: the `--summary` statistics (input at the centroid vs felt cue).
-//! - [`drive`]: a flight through a washout as `motiond replay` runs it (trim, 500 Hz steps
-//!   with the samples held), for replay and `motiond tune`.
+//! - [`drive`]: the step times of a flight at a fixed rate, the samples held (replay and
+//!   `motiond tune` step the engine on them).
 //! - [`params`]: washout parameter files (`replay --params`, `tune --from`, tune's output).
 
 pub mod drive;
