@@ -1,4 +1,4 @@
-//! The OMCT of the bare washout pipeline (no output limiter) of a configuration, or of one
+//! The OMCT of the daemon's engine (washout, supervisor, output limiter) of a configuration, or of one
 //! of its presets, printed as a table; the Bode plots and JSON go to `--out`.
 //!
 //! `cargo run --release -p motiond-analysis --example omct_table_v -- [--preset table-v]

@@ -244,7 +244,7 @@ pub fn measure(
         amplitude,
         ramp_s: schedule.ramp_s,
     };
-    system.reset()?;
+    system.reset();
     chain.reset();
     limits.reset();
     let mut rig = Rig {

@@ -5,7 +5,7 @@
 //!
 //! The OMCT sees nothing of the engine but its commanded lengths (the felt cue is rebuilt
 //! from them by [`crate::felt`]). Each point starts from the engine engaged at neutral with
-//! its washout at rest (a copy of one parked engine, engaged again), so a point's result
+//! its washout at rest (a copy of one engine engaged once), so a point's result
 //! does not depend on the points run before it. The host-loss fade brings the cue in over
 //! the first `host_watchdog.fade_s` of the run, inside the OMCT's own input ramp.
 
@@ -31,9 +31,9 @@ pub struct SystemStep {
 /// The daemon's engine as a motion system.
 #[derive(Clone)]
 pub struct EngineSystem {
-    /// The engine seeded and parked, built once.
-    parked: Replayer,
-    /// The engine of the current point: a copy of `parked`, engaged.
+    /// The engine engaged at neutral, its washout at rest, built once.
+    engaged: Replayer,
+    /// The engine of the current point: a copy of `engaged`.
     engine: Replayer,
     geometry: Geometry,
     rate_hz: f64,
@@ -50,16 +50,14 @@ impl EngineSystem {
         let geometry = params.geometry.clone();
         let rate_hz = params.rate_hz;
         let tilt_rate_limit_radps = params.washout.tilt_rate_limit_radps;
-        let parked = Replayer::parked(params).map_err(engine_error)?;
-        let mut system = EngineSystem {
-            engine: parked.clone(),
-            parked,
+        let engaged = Replayer::new(params).map_err(engine_error)?;
+        Ok(EngineSystem {
+            engine: engaged.clone(),
+            engaged,
             geometry,
             rate_hz,
             tilt_rate_limit_radps,
-        };
-        system.reset()?;
-        Ok(system)
+        })
     }
 
     /// The engine a configuration describes (what `motiond run` builds: geometry, washout,
@@ -93,9 +91,8 @@ impl EngineSystem {
     }
 
     /// Back to the engine engaged at neutral, its washout at rest.
-    pub fn reset(&mut self) -> Result<(), OmctError> {
-        self.engine.clone_from(&self.parked);
-        self.engine.engage().map_err(engine_error)
+    pub fn reset(&mut self) {
+        self.engine.clone_from(&self.engaged);
     }
 
     /// One engine tick on `input`: the commanded lengths and whether anything nonlinear

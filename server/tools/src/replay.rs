@@ -203,16 +203,38 @@ impl Replayer {
     /// The seed's trim option: iterate θ, φ in the engine's hold mode on `state` until the
     /// error signals vanish (at most [`MAX_TRIM_S`] of engine time), then resume.
     pub fn trim(&mut self, state: &AircraftState) -> Result<(), ReplayError> {
-        let not_now =
-            |r: &Replayer| ReplayError::NotEngaged(r.rig.engine().supervisor().state().name());
-        self.rig.command(Command::Hold).map_err(|_| not_now(self))?;
+        self.hold()?;
+        self.trim_held(state)
+    }
+
+    /// Enter the engine's hold mode (engaged only): where the trim runs, and where new
+    /// washout parameters may be set on an engaged engine ([`Replayer::set_washout`]).
+    pub fn hold(&mut self) -> Result<(), ReplayError> {
+        self.rig
+            .command(Command::Hold)
+            .map_err(|_| self.not_engaged())
+    }
+
+    /// One tick without a host sample (the washout rests).
+    pub fn idle(&mut self) {
+        self.rig.tick(None);
+    }
+
+    /// [`Replayer::trim`] on an engine already in hold.
+    pub fn trim_held(&mut self, state: &AircraftState) -> Result<(), ReplayError> {
         let max_steps = (MAX_TRIM_S / self.step_s()).ceil() as u64;
         for _ in 0..max_steps {
             if self.step(state)?.flags.trim_converged {
                 break;
             }
         }
-        self.rig.command(Command::Resume).map_err(|_| not_now(self))
+        self.rig
+            .command(Command::Resume)
+            .map_err(|_| self.not_engaged())
+    }
+
+    fn not_engaged(&self) -> ReplayError {
+        ReplayError::NotEngaged(self.rig.engine().supervisor().state().name())
     }
 }
 

@@ -5,10 +5,14 @@
 //! ([`StepTimes`]). Scored by the replay's own fidelity statistics
 //! ([`motiond_tools::flight::fidelity`]), the output limiter's count taken from the engine.
 //!
-//! The flights are parsed once; each job owns one [`Evaluator`]: a parked engine built
-//! once, copied for each run (no heap in the engine, so the copy allocates nothing), given
-//! the candidate through the engine's `set-params` path and engaged; one recorder whose
-//! buffers are sized once. A step allocates nothing.
+//! The flights are parsed once; each job owns one [`Evaluator`]: an engine built, engaged
+//! and put in hold (the trim's mode) once, copied for each run (no heap in the engine, so
+//! the copy allocates nothing) and given the candidate through the engine's `set-params`
+//! path (allowed in hold; one tick without a host sample follows, so the engine's
+//! parameter cross-fade starts from the resting washout and changes nothing), then trimmed
+//! and flown: the same engine states as `motiond replay --params` without the engage ramp
+//! of every run (checked by the test below). One recorder whose buffers are sized once. A
+//! step allocates nothing.
 
 use std::path::{Path, PathBuf};
 
@@ -94,9 +98,9 @@ impl Flight {
 
 /// One job's engine and recorder.
 pub struct Evaluator {
-    /// The engine seeded and parked, built once.
-    parked: Replayer,
-    /// The engine of the current run: a copy of `parked`.
+    /// The engine engaged and in hold, its washout at rest, built once.
+    held: Replayer,
+    /// The engine of the current run: a copy of `held`.
     engine: Replayer,
     recorder: FidelityRecorder,
 }
@@ -104,7 +108,8 @@ pub struct Evaluator {
 impl Evaluator {
     /// An evaluator on `base`, its buffers sized for `max_steps` (the longest flight).
     pub fn new(base: &Base, max_steps: usize) -> Result<Evaluator, ReplayError> {
-        let parked = Replayer::parked(base.engine.clone())?;
+        let mut held = Replayer::new(base.engine.clone())?;
+        held.hold()?;
         let g = &base.engine.geometry;
         let mut recorder = FidelityRecorder::new(
             base.rate_hz(),
@@ -114,8 +119,8 @@ impl Evaluator {
         .with_limiter(base.limiter());
         recorder.reserve(max_steps);
         Ok(Evaluator {
-            engine: parked.clone(),
-            parked,
+            engine: held.clone(),
+            held,
             recorder,
         })
     }
@@ -135,16 +140,16 @@ impl Evaluator {
     /// times); the recorder is left holding the run. An engine that refuses the
     /// parameters, does not engage or leaves the cue (a fault) is an error.
     pub fn replay(&mut self, params: &WashoutParams, flight: &Flight) -> Result<(), ReplayError> {
-        self.engine.clone_from(&self.parked);
+        self.engine.clone_from(&self.held);
         self.engine.set_washout(*params)?;
-        self.engine.engage()?;
+        self.engine.idle();
         self.recorder.clear();
         self.recorder
             .set_tilt_rate_limit(params.tilt_rate_limit_radps);
         let Some(first) = flight.samples.first() else {
             return Ok(());
         };
-        self.engine.trim(&first.state)?;
+        self.engine.trim_held(&first.state)?;
         let limited_before = self.engine.limited_ticks();
         for (_, i) in StepTimes::new(&flight.samples, self.engine.step_s()) {
             let out = self.engine.step(&flight.samples[i].state)?;
@@ -158,5 +163,56 @@ impl Evaluator {
     /// The recorder of the last run.
     pub fn recorder(&self) -> &FidelityRecorder {
         &self.recorder
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The summary of the flight replayed as `motiond replay --params` does: an engine
+    /// built with `params`, engaged, trimmed, flown.
+    fn replayed(base: &Base, params: &WashoutParams, flight: &Flight) -> String {
+        let mut engine = Replayer::new(EngineParams {
+            washout: *params,
+            ..base.engine.clone()
+        })
+        .unwrap();
+        let g = &base.engine.geometry;
+        let mut recorder = FidelityRecorder::new(
+            base.rate_hz(),
+            (g.l_min(), g.l_max()),
+            StandardLimits::table_i(),
+        )
+        .with_limiter(base.limiter())
+        .with_tilt_rate_limit(params.tilt_rate_limit_radps);
+        engine.trim(&flight.samples[0].state).unwrap();
+        let before = engine.limited_ticks();
+        for (_, i) in StepTimes::new(&flight.samples, engine.step_s()) {
+            recorder.push(&engine.step(&flight.samples[i].state).unwrap());
+        }
+        recorder.set_output_limiter_ticks(engine.limited_ticks() - before);
+        serde_json::to_string(&recorder.summary_with(false)).unwrap()
+    }
+
+    #[test]
+    fn an_evaluation_scores_exactly_what_replay_shows() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/jsbsim-737-doublets.csv");
+        let mut flight = Flight::read(&path).unwrap();
+        // 10 s of the flight: enough to move every channel, short for a debug build.
+        let t0 = flight.samples[0].t_s;
+        flight.samples.retain(|s| s.t_s - t0 <= 10.0);
+        let base = Base::default_at(500.0).unwrap();
+        let mut ev = Evaluator::new(&base, flight.steps(500.0)).unwrap();
+        // Table V, the default, then Table V again on the same evaluator (no state carried).
+        for params in [
+            WashoutParams::table_v(),
+            WashoutParams::motiond_default(),
+            WashoutParams::table_v(),
+        ] {
+            let got = serde_json::to_string(&ev.run(&params, &flight, false).unwrap()).unwrap();
+            assert_eq!(got, replayed(&base, &params, &flight));
+            assert_eq!(ev.recorder().steps(), 5001);
+        }
     }
 }
