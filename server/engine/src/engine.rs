@@ -42,7 +42,8 @@ pub use crate::params::{park_pose_at, EngineError, EngineParams, MEASURED_TOLERA
 use crate::seed::FeedbackSeed;
 use crate::supervisor::{min_jerk, PARK_TOLERANCE_M};
 use crate::{
-    Command, CueFade, FaultCause, Health, Limiter, NonFiniteSource, Rejection, State, Supervisor,
+    Command, CueFade, FaultCause, Health, Limiter, LimiterParams, NonFiniteSource, Rejection,
+    State, Supervisor,
 };
 
 /// The result of one tick.
@@ -203,17 +204,7 @@ impl<C: Cueing> Engine<C> {
     /// limiter's settings are not usable, or if `cueing` runs at another rate or for another
     /// base than `params`.
     pub fn with_cueing(params: EngineParams, mut cueing: C) -> Result<Engine<C>, EngineError> {
-        let lim = params.limiter();
-        // `is_valid` already requires a finite, positive step, i.e. a usable rate.
-        if !lim.is_valid() {
-            return Err(EngineError::Limiter(lim));
-        }
-        if cueing.rate_hz() != params.rate_hz {
-            return Err(EngineError::CueingMismatch("rate"));
-        }
-        if *cueing.geometry() != params.geometry {
-            return Err(EngineError::CueingMismatch("geometry"));
-        }
+        let lim = check_cueing(&params, &cueing)?;
         cueing.reset();
         // The washout holds the limiter's own envelope (the Langley washout in its
         // feasibility stage), so on the same step the limiter below has nothing left to
@@ -223,12 +214,6 @@ impl<C: Cueing> Engine<C> {
         let park = sup.park_pose;
         let park_lengths = kinematics::lengths(&params.geometry, &park);
         let fade_ticks = params.fade_ticks();
-        // Monitoring needs 0.1 µm, not the 1 nm of the CLI's `fk`.
-        let newton = NewtonOptions {
-            tolerance_m: 1e-7,
-            length_margin_m: MEASURED_TOLERANCE_M,
-            ..NewtonOptions::default()
-        };
         Ok(Engine {
             dt_ns: (1e9 / params.rate_hz) as u64,
             cueing,
@@ -249,19 +234,8 @@ impl<C: Cueing> Engine<C> {
             lengths_target: park_lengths,
             lengths_cmd: park_lengths,
             felt_monitor: PoseMonitor::new(1.0 / params.rate_hz, Pose::NEUTRAL),
-            meas_tracker: InverseTracker::new(park, newton),
-            // 1e-13 m: the felt cue second-differences this pose, next to targets taken as
-            // they are (1 nm would be 1e-3 m/s² of noise at 500 Hz, 1e-7 m 0.1 m/s²); it is
-            // solved only for the commands the limiter changed (by rounding at the edge of
-            // the envelope, often: warm-started, 1–3 chord steps).
-            cmd_tracker: InverseTracker::new(
-                park,
-                NewtonOptions {
-                    tolerance_m: 1e-13,
-                    max_iterations: 20,
-                    ..NewtonOptions::default()
-                },
-            ),
+            meas_tracker: measured_tracker(park),
+            cmd_tracker: commanded_tracker(park),
             felt: FeltCue::default(),
             pose_sent: park,
             input: None,
@@ -882,6 +856,54 @@ impl<C: Cueing> Engine<C> {
 
 fn scale_pose(p: &Pose, gain: f64) -> Pose {
     Pose::from_array(p.to_array().map(|v| v * gain))
+}
+
+/// The engine's checks of its parameters and of the cueing algorithm it is given: a usable
+/// limiter envelope, the same rate and geometry; the envelope.
+fn check_cueing<C: Cueing>(
+    params: &EngineParams,
+    cueing: &C,
+) -> Result<LimiterParams, EngineError> {
+    let lim = params.limiter();
+    // `is_valid` already requires a finite, positive step, i.e. a usable rate.
+    if !lim.is_valid() {
+        return Err(EngineError::Limiter(lim));
+    }
+    if cueing.rate_hz() != params.rate_hz {
+        return Err(EngineError::CueingMismatch("rate"));
+    }
+    if *cueing.geometry() != params.geometry {
+        return Err(EngineError::CueingMismatch("geometry"));
+    }
+    Ok(lim)
+}
+
+/// The inverse transform of the measured lengths: monitoring needs 0.1 µm, not the 1 nm of
+/// the CLI's `fk`.
+fn measured_tracker(start: Pose) -> InverseTracker {
+    InverseTracker::new(
+        start,
+        NewtonOptions {
+            tolerance_m: 1e-7,
+            length_margin_m: MEASURED_TOLERANCE_M,
+            ..NewtonOptions::default()
+        },
+    )
+}
+
+/// The inverse transform of the commanded lengths, to 1e-13 m: the felt cue
+/// second-differences this pose, next to targets taken as they are (1 nm would be 1e-3 m/s²
+/// of noise at 500 Hz, 1e-7 m 0.1 m/s²); it is solved only for the commands the limiter
+/// changed (by rounding at the edge of the envelope, often: warm-started, 1–3 chord steps).
+fn commanded_tracker(start: Pose) -> InverseTracker {
+    InverseTracker::new(
+        start,
+        NewtonOptions {
+            tolerance_m: 1e-13,
+            max_iterations: 20,
+            ..NewtonOptions::default()
+        },
+    )
 }
 
 #[cfg(test)]

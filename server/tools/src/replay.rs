@@ -129,17 +129,33 @@ impl Replayer {
 
     /// One engine tick on `state`; the washout's output of this tick.
     pub fn step(&mut self, state: &AircraftState) -> Result<PipelineOutput, ReplayError> {
+        self.step_or_faded(state)?.ok_or_else(|| self.left_cue())
+    }
+
+    /// One engine tick on `state`: the washout's output, or `None` on a tick where the
+    /// engine is still engaged but a host event (pause, reset, teleport, restart) has faded
+    /// the cue out and the washout rests (as the daemon does; no row is written then).
+    pub fn step_or_faded(
+        &mut self,
+        state: &AircraftState,
+    ) -> Result<Option<PipelineOutput>, ReplayError> {
         let mut washout = None;
         self.rig
             .tick_probed(Some(state), &mut |o: &PipelineOutput| washout = Some(*o));
-        washout.ok_or_else(|| {
-            let sup = self.rig.engine().supervisor();
-            ReplayError::LeftCue {
-                step: self.rig.tick_index(),
-                state: sup.state().name(),
-                fault: sup.fault().map_or(String::new(), |f| format!(": {f}")),
-            }
-        })
+        match washout {
+            Some(o) => Ok(Some(o)),
+            None if self.rig.engine().supervisor().state() == State::Engaged => Ok(None),
+            None => Err(self.left_cue()),
+        }
+    }
+
+    fn left_cue(&self) -> ReplayError {
+        let sup = self.rig.engine().supervisor();
+        ReplayError::LeftCue {
+            step: self.rig.tick_index(),
+            state: sup.state().name(),
+            fault: sup.fault().map_or(String::new(), |f| format!(": {f}")),
+        }
     }
 
     /// Ticks in which the limiter changed a leg.
@@ -351,12 +367,14 @@ fn step_flight(
         while i + 1 < flight.len() && flight[i + 1].t_s <= t + 1e-12 {
             i += 1;
         }
-        let out = replayer.step(&flight[i].state)?;
+        k += 1;
+        let Some(out) = replayer.step_or_faded(&flight[i].state)? else {
+            continue;
+        };
         rows.push(RecordRow::new(t, &out));
         if let Some(r) = recorder.as_deref_mut() {
             r.push(&out);
         }
-        k += 1;
         if rows.len() < BATCH {
             continue;
         }
@@ -569,6 +587,34 @@ mod tests {
 
     const HEAD: &str =
         "t_s,phase,fx_pilot_mps2,fy_pilot_mps2,fz_pilot_mps2,p_rad_s,q_rad_s,r_rad_s\n";
+
+    #[test]
+    fn a_host_reset_in_the_flight_is_faded_out_and_back_in_not_an_error() {
+        // A reset in the middle of a steady flight: one sample with a 12 g spike (past any
+        // flight's forces). The engine fades the cue out and back in; replay goes on, writing
+        // no rows while the washout rests, and the cue is never the spike.
+        let mut r = pipeline();
+        let level = AircraftState::level();
+        let mut spike = level;
+        spike.specific_force_mps2.x = 12.0 * motiond_core::G;
+        let (mut faded, mut after, mut worst) = (0, 0, 0.0f64);
+        for k in 0..(6.0 * 500.0) as usize {
+            let s = if k == 500 { &spike } else { &level };
+            match r.step_or_faded(s).unwrap() {
+                None => faded += 1,
+                Some(o) => {
+                    worst = worst.max(o.felt.specific_force_mps2[0].abs());
+                    after += usize::from(k > 500);
+                }
+            }
+        }
+        assert!(faded > 0, "the reset was not faded out");
+        assert!(
+            after > faded,
+            "the cue did not come back ({after} live, {faded} faded)"
+        );
+        assert!(worst < 1.0, "the spike reached the cue: {worst} m/s²");
+    }
 
     #[test]
     fn the_overlapped_trim_equals_trimming_after_the_whole_parse() {

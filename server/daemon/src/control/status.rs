@@ -43,46 +43,8 @@ pub fn build(reading: &Reading) -> Status {
             reason: t.reason.to_string(),
         })
         .collect();
-    let mut extra = Map::new();
     let stats = &snap.stats;
-    extra.insert("cue_gain".into(), Value::from(snap.cue_gain));
-    extra.insert("limited_ticks".into(), Value::from(snap.limited_ticks));
-    extra.insert("send_failures".into(), Value::from(snap.send_failures));
-    extra.insert("record_dropped".into(), Value::from(snap.record_dropped));
-    extra.insert("caught_up_ticks".into(), Value::from(stats.caught_up));
-    extra.insert("tick".into(), Value::from(snap.tick));
-    // Issue 12 item 1: the limiter's ticks, ordinary (0 on a realistic flight) and inside
-    // the window after a start or a stall (`motiond_engine::limiter_activity`).
-    extra.insert(
-        "limiter_acted_ticks".into(),
-        Value::from(snap.limiter.acted_ticks),
-    );
-    extra.insert(
-        "limiter_acted_after_stall_or_start_ticks".into(),
-        Value::from(snap.limiter.acted_after_stall_or_start_ticks),
-    );
-    // Issue 12 item 4: the master intensity and the host events.
-    extra.insert(
-        "intensity".into(),
-        serde_json::json!({"target": snap.intensity_target, "current": snap.intensity}),
-    );
-    extra.insert(
-        "host_events".into(),
-        serde_json::json!({
-            "pauses": snap.host_events.pauses,
-            "jumps": snap.host_events.jumps,
-            "restarts": snap.host_events.restarts,
-            "active": snap.host_event.map(|e| e.name()),
-        }),
-    );
-    // Driver feedback refused by its source address or its sequence echo (issue 14 item 4).
-    extra.insert(
-        "driver_refused".into(),
-        serde_json::json!({
-            "source": driver.refused_source,
-            "sequence": driver.refused_sequence,
-        }),
-    );
+    let extra = extra_keys(reading);
     Status {
         state: snap.state,
         fault,
@@ -125,4 +87,50 @@ pub fn build(reading: &Reading) -> Status {
         uptime_s: reading.uptime_s,
         extra,
     }
+}
+
+/// The status keys beyond the protocol's typed ones (`extra`).
+fn extra_keys(reading: &Reading) -> Map<String, Value> {
+    let (snap, driver) = (&reading.snapshot, &reading.driver);
+    let stats = &snap.stats;
+    let mut extra = Map::new();
+    extra.insert("cue_gain".into(), Value::from(snap.cue_gain));
+    extra.insert("limited_ticks".into(), Value::from(snap.limited_ticks));
+    extra.insert("send_failures".into(), Value::from(snap.send_failures));
+    extra.insert("record_dropped".into(), Value::from(snap.record_dropped));
+    extra.insert("caught_up_ticks".into(), Value::from(stats.caught_up));
+    extra.insert("tick".into(), Value::from(snap.tick));
+    // Issue 12 item 1: the limiter's ticks, ordinary (0 on a realistic flight) and inside
+    // the window after a start or a stall (`motiond_engine::limiter_activity`).
+    extra.insert(
+        "limiter_acted_ticks".into(),
+        Value::from(snap.limiter.acted_ticks),
+    );
+    extra.insert(
+        "limiter_acted_after_stall_or_start_ticks".into(),
+        Value::from(snap.limiter.acted_after_stall_or_start_ticks),
+    );
+    // Issue 12 item 4: the master intensity and the host events.
+    extra.insert(
+        "intensity".into(),
+        serde_json::json!({"target": snap.intensity_target, "current": snap.intensity}),
+    );
+    extra.insert(
+        "host_events".into(),
+        serde_json::json!({
+            "pauses": snap.host_events.pauses,
+            "jumps": snap.host_events.jumps,
+            "restarts": snap.host_events.restarts,
+            "active": snap.host_event.map(|e| e.name()),
+        }),
+    );
+    // Driver feedback refused by its source address or its sequence echo (issue 14 item 4).
+    extra.insert(
+        "driver_refused".into(),
+        serde_json::json!({
+            "source": driver.refused_source,
+            "sequence": driver.refused_sequence,
+        }),
+    );
+    extra
 }

@@ -181,34 +181,8 @@ impl HostListener {
                 self.gravity.reset();
             }
         }
-        // The gravity sign, judged on the stream (issue 14 item 7).
-        let judged = matches!(decoded.format, HostFormat::Fgfs | HostFormat::XplaneRref);
-        if self.section.gravity_check && judged {
-            let s = &decoded.sample.state;
-            let attitude = s.attitude_rad.map(|a| (a.x, a.y));
-            match self
-                .gravity
-                .observe(s.specific_force_mps2.z, attitude, arrival_ns)
-            {
-                Gravity::Upright => {}
-                Gravity::Pending => {
-                    self.refuse(telemetry, "gravity_pending", src, || {
-                        "held back while the stream's gravity sign is judged (its first second)"
-                            .into()
-                    });
-                    return None;
-                }
-                Gravity::Inverted { mean_g } => {
-                    self.refuse(telemetry, "gravity_sign", src, || {
-                        format!(
-                            "the stream's vertical specific force averages {mean_g:+.2} g over its \
-                             first second (level flight is -1 g, z down): its sign convention is \
-                             inverted (set gravity_check = false to accept it)"
-                        )
-                    });
-                    return None;
-                }
-            }
+        if !self.gravity_ok(&decoded, src, telemetry, arrival_ns) {
+            return None;
         }
         if let Some(s) = decoded.sample.sequence {
             let event = tracker.observe(s);
@@ -227,5 +201,44 @@ impl HostListener {
         }
         counters.accept(decoded.format);
         Some(decoded)
+    }
+
+    /// The gravity sign, judged on the stream (issue 14 item 7): whether the sample may pass.
+    fn gravity_ok(
+        &mut self,
+        decoded: &Decoded,
+        src: SocketAddr,
+        telemetry: &Telemetry,
+        arrival_ns: u64,
+    ) -> bool {
+        let judged = matches!(decoded.format, HostFormat::Fgfs | HostFormat::XplaneRref);
+        if self.section.gravity_check && judged {
+            let s = &decoded.sample.state;
+            let attitude = s.attitude_rad.map(|a| (a.x, a.y));
+            match self
+                .gravity
+                .observe(s.specific_force_mps2.z, attitude, arrival_ns)
+            {
+                Gravity::Upright => {}
+                Gravity::Pending => {
+                    self.refuse(telemetry, "gravity_pending", src, || {
+                        "held back while the stream's gravity sign is judged (its first second)"
+                            .into()
+                    });
+                    return false;
+                }
+                Gravity::Inverted { mean_g } => {
+                    self.refuse(telemetry, "gravity_sign", src, || {
+                        format!(
+                            "the stream's vertical specific force averages {mean_g:+.2} g over its \
+                             first second (level flight is -1 g, z down): its sign convention is \
+                             inverted (set gravity_check = false to accept it)"
+                        )
+                    });
+                    return false;
+                }
+            }
+        }
+        true
     }
 }

@@ -281,13 +281,6 @@ pub fn run(mut args: Args) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(2));
         }
     };
-    let state_human = |v: &Value| {
-        format!(
-            "{} → {}\n",
-            v.get("from").and_then(Value::as_str).unwrap_or("?"),
-            v.get("state").and_then(Value::as_str).unwrap_or("?")
-        )
-    };
     let command = match args.action {
         Action::Status => Command::Status,
         Action::Engage => Command::Engage,
@@ -307,25 +300,37 @@ pub fn run(mut args: Args) -> anyhow::Result<ExitCode> {
         },
     };
     let r = client.call(command)?;
-    Ok(match args.action {
-        Action::Status => print_response(&r, args.json, |v| {
+    Ok(print_answer(&r, &args))
+}
+
+/// The answer `r` to `args`' action, printed as the user asked (JSON or human).
+fn print_answer(r: &Response, args: &Args) -> ExitCode {
+    let state_human = |v: &Value| {
+        format!(
+            "{} → {}\n",
+            v.get("from").and_then(Value::as_str).unwrap_or("?"),
+            v.get("state").and_then(Value::as_str).unwrap_or("?")
+        )
+    };
+    match args.action {
+        Action::Status => print_response(r, args.json, |v| {
             serde_json::from_value::<Status>(v.clone())
                 .map(|s| human_status(&s))
                 .unwrap_or_else(|_| format!("{v}\n"))
         }),
-        Action::Params => print_response(&r, args.json, |v| {
+        Action::Params => print_response(r, args.json, |v| {
             format!(
                 "{}\n",
                 serde_json::to_string_pretty(v.get("params").unwrap_or(v)).unwrap_or_default()
             )
         }),
-        Action::ResetStats => print_response(&r, args.json, |v| {
+        Action::ResetStats => print_response(r, args.json, |v| {
             format!(
                 "loop statistics reset (after {} ticks)\n",
                 v.get("ticks_before").and_then(Value::as_u64).unwrap_or(0)
             )
         }),
-        Action::Intensity if args.value.is_none() => print_response(&r, args.json, |v| {
+        Action::Intensity if args.value.is_none() => print_response(r, args.json, |v| {
             let k = v.get("intensity").unwrap_or(&Value::Null);
             format!(
                 "intensity  target {} current {}\n",
@@ -333,13 +338,13 @@ pub fn run(mut args: Args) -> anyhow::Result<ExitCode> {
                 k.get("current").and_then(Value::as_f64).unwrap_or(f64::NAN)
             )
         }),
-        Action::Intensity => print_response(&r, args.json, |v| {
+        Action::Intensity => print_response(r, args.json, |v| {
             format!(
                 "intensity  target {} (from {}, blended over 1 s)\n",
                 v.get("target").and_then(Value::as_f64).unwrap_or(f64::NAN),
                 v.get("current").and_then(Value::as_f64).unwrap_or(f64::NAN)
             )
         }),
-        _ => print_response(&r, args.json, state_human),
-    })
+        _ => print_response(r, args.json, state_human),
+    }
 }

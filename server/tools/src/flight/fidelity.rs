@@ -443,6 +443,15 @@ impl FidelityRecorder {
             out_of_range |= !(lmin..=lmax).contains(&l);
         }
         self.violations.length_range += usize::from(out_of_range);
+        self.push_motion(o, &pose);
+        self.push_limiter(o);
+        self.violations.feasibility_fallback += usize::from(o.flags.feasibility_fallback);
+        self.feasibility_steps += usize::from(o.flags.feasibility);
+        self.limited_steps += usize::from(o.flags.limited());
+    }
+
+    /// Table I velocity and acceleration of the commanded translation, and braking steps.
+    fn push_motion(&mut self, o: &PipelineOutput, pose: &[f64; 6]) {
         // Table I velocity and acceleration of the commanded pose, differenced (the base
         // starts at rest at the first pose).
         let h = 1.0 / self.rate_hz;
@@ -465,6 +474,10 @@ impl FidelityRecorder {
         self.prev_vel = Some(vel);
         self.violations.velocity += usize::from(vel_bad);
         self.violations.acceleration += usize::from(accel_bad);
+    }
+
+    /// The replica of the daemon's output limiter (unless the engine's own count is used).
+    fn push_limiter(&mut self, o: &PipelineOutput) {
         // The daemon's output limiter, seeded at the second step with the first two steps'
         // lengths and velocity (a flight entered from a trim is already moving), then
         // checking every further step.
@@ -487,9 +500,6 @@ impl FidelityRecorder {
             self.violations.output_limiter +=
                 usize::from(report.limited_legs > 0 || report.non_finite_target || report.fallback);
         }
-        self.violations.feasibility_fallback += usize::from(o.flags.feasibility_fallback);
-        self.feasibility_steps += usize::from(o.flags.feasibility);
-        self.limited_steps += usize::from(o.flags.limited());
     }
 
     /// The statistics (delay included).
