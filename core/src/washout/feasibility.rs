@@ -296,11 +296,36 @@ impl Feasibility {
                 fallback: false,
             }
         } else {
-            self.replace(geometry, candidate, candidate_lengths)
+            self.replace_gently(geometry, candidate, candidate_lengths)
         };
         self.poses = [out.pose, self.poses[0]];
         self.lengths = [out.lengths_m, self.lengths[0]];
         out
+    }
+
+    /// [`Feasibility::replace`] with the translational acceleration limits cut to the planned
+    /// stop's fraction, so that where the stage acts it changes the felt specific force no
+    /// harder than it plans to stop (≈ 0.15 g, a cue rather than a 0.6 g jolt). With the full
+    /// limits only if that finds no step the full limits admit.
+    fn replace_gently(
+        &self,
+        geometry: &Geometry,
+        candidate: &Pose,
+        candidate_lengths: &[f64; 6],
+    ) -> FeasibleStep {
+        let f = self.limits.stop_decel_fraction;
+        if f < 1.0 {
+            // Only the translational accelerations (what the pilot feels as specific force);
+            // the legs keep their full acceleration for a rotation's onset.
+            let mut gentle = *self;
+            let lim = &mut gentle.limits;
+            lim.translational_accel_mps2 = lim.translational_accel_mps2.map(|a| a * f);
+            let out = gentle.replace(geometry, candidate, candidate_lengths);
+            if !out.fallback && self.admits(&out.pose, &out.lengths_m) {
+                return out;
+            }
+        }
+        self.replace(geometry, candidate, candidate_lengths)
     }
 
     fn replace(
