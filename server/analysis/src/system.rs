@@ -96,10 +96,19 @@ impl EngineSystem {
     }
 
     /// One engine tick on `input`: the commanded lengths and whether anything nonlinear
-    /// acted. An engine that leaves the cue (a fault) is an error.
+    /// acted (a host event's fade included). An engine that leaves the cue (a fault) is an
+    /// error.
     pub fn step(&mut self, input: &AircraftState) -> Result<SystemStep, OmctError> {
         let limited_before = self.engine.limited_ticks();
         let (out, lengths_m) = self.engine.step_commanded(input).map_err(engine_error)?;
+        // A host event faded the cue out (no OMCT input should): the engine's commands are
+        // not the washout's response, so the step is limited.
+        let Some(out) = out else {
+            return Ok(SystemStep {
+                lengths_m,
+                limited: true,
+            });
+        };
         let f = out.flags;
         // The tilt-rate limit (a departure, `motiond-1`) clamps the two tilt-coordination
         // rates without a flag: at the limit is limited.

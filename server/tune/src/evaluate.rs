@@ -152,8 +152,10 @@ impl Evaluator {
         self.engine.trim_held(&first.state)?;
         let limited_before = self.engine.limited_ticks();
         for (_, i) in StepTimes::new(&flight.samples, self.engine.step_s()) {
-            let out = self.engine.step(&flight.samples[i].state)?;
-            self.recorder.push(&out);
+            // A host event's fade writes no row in replay, and scores none here.
+            if let Some(out) = self.engine.step_or_faded(&flight.samples[i].state)? {
+                self.recorder.push(&out);
+            }
         }
         self.recorder
             .set_output_limiter_ticks(self.engine.limited_ticks() - limited_before);
@@ -189,7 +191,9 @@ mod tests {
         engine.trim(&flight.samples[0].state).unwrap();
         let before = engine.limited_ticks();
         for (_, i) in StepTimes::new(&flight.samples, engine.step_s()) {
-            recorder.push(&engine.step(&flight.samples[i].state).unwrap());
+            if let Some(out) = engine.step_or_faded(&flight.samples[i].state).unwrap() {
+                recorder.push(&out);
+            }
         }
         recorder.set_output_limiter_ticks(engine.limited_ticks() - before);
         serde_json::to_string(&recorder.summary_with(false)).unwrap()
