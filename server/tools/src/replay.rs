@@ -280,6 +280,7 @@ pub fn run(opts: &Options) -> anyhow::Result<ExitCode> {
     let mut recorder = opts.summary.then(|| {
         FidelityRecorder::new(rate, (l_min, l_max), StandardLimits::table_i())
             .with_tilt_rate_limit(tilt_limit)
+            .without_limiter_replica()
     });
     let columns = if opts.diagnostics {
         Columns::Diagnostics

@@ -116,7 +116,8 @@ impl Evaluator {
             (g.l_min(), g.l_max()),
             StandardLimits::table_i(),
         )
-        .with_limiter(base.limiter());
+        .with_limiter(base.limiter())
+        .without_limiter_replica();
         recorder.reserve(max_steps);
         Ok(Evaluator {
             engine: held.clone(),
@@ -187,7 +188,8 @@ mod tests {
             StandardLimits::table_i(),
         )
         .with_limiter(base.limiter())
-        .with_tilt_rate_limit(params.tilt_rate_limit_radps);
+        .with_tilt_rate_limit(params.tilt_rate_limit_radps)
+        .without_limiter_replica();
         engine.trim(&flight.samples[0].state).unwrap();
         let before = engine.limited_ticks();
         for (_, i) in StepTimes::new(&flight.samples, engine.step_s()) {

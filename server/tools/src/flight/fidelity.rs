@@ -245,6 +245,8 @@ pub struct FidelityRecorder {
     first_lengths: Option<[f64; 6]>,
     /// The output-limiter count comes from the engine ([`Self::set_output_limiter_ticks`]).
     engine_limiter: bool,
+    /// The replica of the output limiter runs (see [`Self::without_limiter_replica`]).
+    replica: bool,
     input: [Vec<f64>; 6],
     felt: [Vec<f64>; 6],
     tilt: Vec<f64>,
@@ -284,6 +286,7 @@ impl FidelityRecorder {
             limiter: None,
             first_lengths: None,
             engine_limiter: false,
+            replica: true,
             input: Default::default(),
             felt: Default::default(),
             tilt: Vec::new(),
@@ -335,6 +338,14 @@ impl FidelityRecorder {
     pub fn set_output_limiter_ticks(&mut self, ticks: u64) {
         self.violations.output_limiter = usize::try_from(ticks).unwrap_or(usize::MAX);
         self.engine_limiter = true;
+    }
+
+    /// No replica of the output limiter: the caller takes the count from the engine that ran
+    /// the flight ([`Self::set_output_limiter_ticks`]; replay and the tuner do), so the
+    /// replica's work per step (18 % of a tuner evaluation) is saved.
+    pub fn without_limiter_replica(mut self) -> FidelityRecorder {
+        self.replica = false;
+        self
     }
 
     /// Make room for `steps` steps (then [`push`](Self::push) does not allocate).
@@ -478,6 +489,9 @@ impl FidelityRecorder {
 
     /// The replica of the daemon's output limiter (unless the engine's own count is used).
     fn push_limiter(&mut self, o: &PipelineOutput) {
+        if !self.replica {
+            return;
+        }
         // The daemon's output limiter, seeded at the second step with the first two steps'
         // lengths and velocity (a flight entered from a trim is already moving), then
         // checking every further step.
