@@ -376,6 +376,9 @@ impl Feasibility {
                     .map(|j| kh - (kh - kl) * j as f64 / 8.0)
                     .find_map(|k| passes(&coast(k)).map(|l| (coast(k), l)))
             });
+        // A step that departs from legs braked one by one is counted as the fallback, whatever
+        // the bisection then keeps of the candidate.
+        let braked = reference.is_none();
         let (reference, ref_lengths) = match reference {
             Some(r) => r,
             None => {
@@ -395,7 +398,7 @@ impl Feasibility {
                 lengths_m: ref_lengths,
                 scale: 0.0,
                 acted: true,
-                fallback: false,
+                fallback: braked,
             };
         }
         let (r, c) = (reference.to_array(), target.0.to_array());
@@ -434,7 +437,7 @@ impl Feasibility {
             lengths_m: best.1,
             scale: lo,
             acted: true,
-            fallback: false,
+            fallback: braked,
         }
     }
 
