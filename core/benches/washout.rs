@@ -63,14 +63,18 @@ fn flight_500hz() -> Vec<AircraftState> {
 }
 
 fn pipeline() -> MotionPipeline {
+    pipeline_with(WashoutParams::table_v())
+}
+
+fn pipeline_with(params: WashoutParams) -> MotionPipeline {
     match MotionPipeline::new(
         Geometry::langley_default(),
-        WashoutParams::table_v(),
+        params,
         CentroidOffsets::default(),
         500.0,
     ) {
         Ok(p) => p,
-        Err(e) => panic!("Table V at 500 Hz is valid: {e}"),
+        Err(e) => panic!("the presets at 500 Hz are valid: {e}"),
     }
 }
 
@@ -91,6 +95,20 @@ fn washout(c: &mut Criterion) {
             })
         },
     );
+    // The shipped default (tilt-rate limit, input filter, feasibility stage with its planned
+    // stop): the figure issue 12's goal (≤ 500 ns median) is about.
+    let mut p = pipeline_with(WashoutParams::default());
+    c.bench_function("pipeline step: default preset (737 flight, 500 Hz)", |b| {
+        let mut k = 0;
+        b.iter(|| {
+            k += 1;
+            if k == flight.len() {
+                k = 0;
+                p.reset();
+            }
+            p.step(black_box(&flight[k]))
+        })
+    });
     let mut p = pipeline();
     p.set_hold(true);
     c.bench_function("pipeline step: hold mode (trim iteration)", |b| {
