@@ -102,6 +102,40 @@ fn environment_strings_parse_as_numbers_and_booleans_and_override_the_file() {
 }
 
 #[test]
+fn the_tilt_rate_limit_is_switched_off_by_none_in_the_file_or_the_environment() {
+    let default = load_from_str("", "test.toml", &no_env()).unwrap();
+    assert!(
+        default.washout.tilt_rate_limit_radps.is_some(),
+        "the default preset limits the tilt rate"
+    );
+    let c = load_from_str(
+        "[washout]\ntilt_rate_limit_radps = \"none\"\n",
+        "test.toml",
+        &no_env(),
+    )
+    .unwrap();
+    assert_eq!(c.washout.tilt_rate_limit_radps, None);
+    c.validate().unwrap();
+    let e = env(&[("MOTIOND_WASHOUT__TILT_RATE_LIMIT_RADPS", "none")]);
+    assert_eq!(load_from_str("", "t.toml", &e).unwrap().washout.tilt_rate_limit_radps, None);
+    let e = env(&[("MOTIOND_WASHOUT__TILT_RATE_LIMIT_RADPS", "0.1")]);
+    assert_eq!(
+        load_from_str("", "t.toml", &e).unwrap().washout.tilt_rate_limit_radps,
+        Some(0.1)
+    );
+    // table-v has none; a number in the file sets one on top of it.
+    let c = load_from_str(
+        "[washout]\npreset = \"table-v\"\ntilt_rate_limit_radps = 0.07\n",
+        "test.toml",
+        &no_env(),
+    )
+    .unwrap();
+    assert_eq!(c.washout.tilt_rate_limit_radps, Some(0.07));
+    let err = load_err("[washout]\ntilt_rate_limit_radps = \"off\"\n", &no_env());
+    assert!(err.contains("tilt_rate_limit_radps") || err.contains("none"), "{err}");
+}
+
+#[test]
 fn free_text_keys_from_the_environment_are_taken_verbatim() {
     let e = env(&[
         ("MOTIOND_CONTROL__TOKEN", "007"),

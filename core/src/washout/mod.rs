@@ -26,6 +26,7 @@ pub mod euler_rates;
 pub mod feasibility;
 pub mod lead;
 pub mod low_pass;
+pub mod optional_limit;
 pub mod params;
 pub mod projection;
 pub mod rate_scaling;

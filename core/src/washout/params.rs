@@ -239,8 +239,9 @@ pub struct WashoutParams {
     /// Limit on the tilt-coordination rates `|θ̇_T|`, `|φ̇_T|` of the signal-shaping network,
     /// rad/s (departure, not in the seed; `None` = no limit, the seed). The default preset
     /// uses 3°/s, the tilt rate that goes unnoticed (Groen & Bles 2004). While a channel is
-    /// at the limit its integrators stop winding further in that direction.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// at the limit its integrators stop winding further in that direction. In a file:
+    /// a number, or `"none"` (a missing key keeps the preset's value).
+    #[serde(default, with = "super::optional_limit")]
     pub tilt_rate_limit_radps: Option<f64>,
     /// Time constant of the first-order input filter on the host's specific force, rates
     /// and rate derivatives, s (departure; 0 = off, the seed). Removes the staircase of a
