@@ -117,10 +117,19 @@ fn the_tilt_rate_limit_is_switched_off_by_none_in_the_file_or_the_environment() 
     assert_eq!(c.washout.tilt_rate_limit_radps, None);
     c.validate().unwrap();
     let e = env(&[("MOTIOND_WASHOUT__TILT_RATE_LIMIT_RADPS", "none")]);
-    assert_eq!(load_from_str("", "t.toml", &e).unwrap().washout.tilt_rate_limit_radps, None);
+    assert_eq!(
+        load_from_str("", "t.toml", &e)
+            .unwrap()
+            .washout
+            .tilt_rate_limit_radps,
+        None
+    );
     let e = env(&[("MOTIOND_WASHOUT__TILT_RATE_LIMIT_RADPS", "0.1")]);
     assert_eq!(
-        load_from_str("", "t.toml", &e).unwrap().washout.tilt_rate_limit_radps,
+        load_from_str("", "t.toml", &e)
+            .unwrap()
+            .washout
+            .tilt_rate_limit_radps,
         Some(0.1)
     );
     // table-v has none; a number in the file sets one on top of it.
@@ -132,7 +141,10 @@ fn the_tilt_rate_limit_is_switched_off_by_none_in_the_file_or_the_environment() 
     .unwrap();
     assert_eq!(c.washout.tilt_rate_limit_radps, Some(0.07));
     let err = load_err("[washout]\ntilt_rate_limit_radps = \"off\"\n", &no_env());
-    assert!(err.contains("tilt_rate_limit_radps") || err.contains("none"), "{err}");
+    assert!(
+        err.contains("tilt_rate_limit_radps") || err.contains("none"),
+        "{err}"
+    );
 }
 
 #[test]

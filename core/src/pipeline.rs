@@ -61,7 +61,7 @@ use crate::washout::feasibility::{Feasibility, FeasibilityLimits};
 use crate::washout::lead::{compensate, Commands};
 use crate::washout::low_pass::LowPassFilter;
 use crate::washout::params::LimitPrediction;
-use crate::washout::rate_scaling::{scale_rates, sum_rates};
+use crate::washout::rate_scaling::{scale_rates, sum_rates, RateWashout};
 use crate::washout::signal_shaping::SignalShaping;
 use crate::washout::tilt_rates::inertial_to_body;
 use crate::washout::translational_washout::washout_accel;
@@ -180,6 +180,8 @@ pub struct MotionPipeline {
     high_pass_xy: [VerticalHighPassFilter; 2],
     low_pass: [LowPassFilter; 2],
     shaping: SignalShaping,
+    /// The rate washout on the scaled aircraft rates (departure; identity when off).
+    rate_washout: RateWashout,
     attitude: Attitude,
     /// Sines and cosines of `attitude` (computed once per step, used by the next).
     trig: EulerTrig,
@@ -227,6 +229,7 @@ impl MotionPipeline {
             high_pass_xy: [VerticalHighPassFilter::default(); 2],
             low_pass: [LowPassFilter::default(); 2],
             shaping: SignalShaping::default(),
+            rate_washout: RateWashout::default(),
             attitude: Attitude::default(),
             trig: EulerTrig::new(0.0, 0.0, 0.0),
             axes: [AxisState::default(); 3],
@@ -280,6 +283,7 @@ impl MotionPipeline {
         self.high_pass_xy = [VerticalHighPassFilter::default(); 2];
         self.low_pass = [LowPassFilter::default(); 2];
         self.shaping.reset();
+        self.rate_washout.reset();
         self.attitude = Attitude::default();
         self.trig = EulerTrig::new(0.0, 0.0, 0.0);
         self.axes = [AxisState::default(); 3];
@@ -393,7 +397,10 @@ impl MotionPipeline {
         }
         // 6. Signal shaping → tilt rates → body; + scaled rates; → Euler; integrate.
         let tilt = self.shaping.step(p, sig.error, a.psi, h, self.freeze);
-        let omega = sum_rates(&scale_rates(p.rate_scale, &w), &inertial_to_body(&t, &tilt));
+        let scaled =
+            self.rate_washout
+                .step(p.rate_washout_radps, &scale_rates(p.rate_scale, &w), h);
+        let omega = sum_rates(&scaled, &inertial_to_body(&t, &tilt));
         let ranges = [
             self.standard.position[3],
             self.standard.position[4],
@@ -476,6 +483,10 @@ impl MotionPipeline {
         // release from hold steps nothing.
         self.high_pass_xy[0].set_steady(&p.high_pass_x.as_high_pass(), fc[0]);
         self.high_pass_xy[1].set_steady(&p.high_pass_y.as_high_pass(), fc[1]);
+        // The rate washout likewise: a steady rate at release is already washed out.
+        let [wp, wq, wr] = centroid.rates_radps;
+        self.rate_washout
+            .set_steady(&scale_rates(p.rate_scale, &Vector3::new(wp, wq, wr)));
         self.shaping.reset();
         self.axes = [AxisState::default(); 3];
         self.freeze = [false; 3];

@@ -114,7 +114,10 @@ mod tests {
             let text = toml::to_string(&Holder { limit })?;
             assert_eq!(read(&text)?.limit, limit, "{text}");
         }
-        assert_eq!(toml::to_string(&Holder { limit: None })?.trim(), "limit = \"none\"");
+        assert_eq!(
+            toml::to_string(&Holder { limit: None })?.trim(),
+            "limit = \"none\""
+        );
         Ok(())
     }
 }

@@ -186,6 +186,16 @@ pub struct WashoutParams {
     pub shaping_yaw: ShapingChannel,
     /// Aircraft angular-rate scale factors `[k_p, k_q, k_r]`.
     pub rate_scale: [f64; 3],
+    /// Break frequencies `[ω_p, ω_q, ω_r]` of a first-order high-pass (rate washout) on the
+    /// scaled aircraft rates, rad/s (departure, not in the seed; 0 = off, the seed). In the
+    /// seed the scaled rate is integrated into the cab's angle and only the signal-shaping
+    /// tilt loop brings it back; with a tilt-rate limit that loop returns at most that rate,
+    /// so a sustained aircraft rate above it (an F-16's 8°/s pull) runs the angle into its
+    /// range and the legs into their stroke, where the feasibility stage cuts it again and
+    /// again (a ratchet at ≈ 1 Hz). The high-pass keeps the onset and bounds the angle a
+    /// sustained rate adds to `k·ω_a/ω`.
+    #[serde(default)]
+    pub rate_washout_radps: [f64; 3],
     /// Translational washout damping `[a_1, a_2, a_3]`, 1/s.
     pub washout_a_per_s: [f64; 3],
     /// Translational washout stiffness `[b_1, b_2, b_3]`, 1/s² (Table V prints rad/sec).
@@ -376,6 +386,7 @@ impl WashoutParams {
                 k3_per_s: 0.05,
             },
             rate_scale: [0.7, 0.5, 0.5],
+            rate_washout_radps: [0.0; 3],
             washout_a_per_s: [0.14, 0.14, 0.14],
             washout_b_per_s2: [0.01, 0.01, 0.01],
             brake_accel_limit_mps2: [5.8840, 5.8840, 7.8453],
@@ -475,6 +486,10 @@ impl WashoutParams {
             finite("rate_scale", v)?;
             non_negative("rate_scale", v)?;
         }
+        for v in self.rate_washout_radps {
+            finite("rate_washout_radps", v)?;
+            non_negative("rate_washout_radps", v)?;
+        }
         // Zero is allowed (no translational washout on that axis: e.g. a heave channel that
         // is a pure high-pass); braking and the feasibility stage still hold the limits.
         for v in self.washout_a_per_s {
@@ -549,7 +564,7 @@ impl WashoutParams {
         let s = self;
         let (hp, lx, ly) = (&s.vertical_high_pass, &s.low_pass_x, &s.low_pass_y);
         let (sp, sr, sy) = (&s.shaping_pitch, &s.shaping_roll, &s.shaping_yaw);
-        let bounds: [(&'static str, f64, f64, f64); 39] = [
+        let bounds: [(&'static str, f64, f64, f64); 42] = [
             ("vertical_high_pass.k_z1", hp.k_z1, 0.0, 5.0),
             ("vertical_high_pass.k_z2", hp.k_z2, 0.05, 20.0),
             ("vertical_high_pass.xi_z1", hp.xi_z1, 0.0, 10.0),
@@ -611,6 +626,9 @@ impl WashoutParams {
             ("rate_scale[0]", s.rate_scale[0], 0.0, 5.0),
             ("rate_scale[1]", s.rate_scale[1], 0.0, 5.0),
             ("rate_scale[2]", s.rate_scale[2], 0.0, 5.0),
+            ("rate_washout_radps[0]", s.rate_washout_radps[0], 0.0, 10.0),
+            ("rate_washout_radps[1]", s.rate_washout_radps[1], 0.0, 10.0),
+            ("rate_washout_radps[2]", s.rate_washout_radps[2], 0.0, 10.0),
             ("limit_factor[0]", s.limit_factor[0], 1.0, 100.0),
             ("limit_factor[1]", s.limit_factor[1], 1.0, 100.0),
             ("limit_factor[2]", s.limit_factor[2], 1.0, 100.0),

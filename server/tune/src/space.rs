@@ -102,12 +102,44 @@ macro_rules! param {
 /// perception limit, not a taste), the trim and derivative settings.
 pub fn all() -> Vec<Param> {
     [
-        heave_and_tilt_filters(),
-        shaping_filters(),
-        rate_scales_and_translational_washout(),
-        limit_factors_and_high_passes(),
+        &heave_and_tilt_filters()[..],
+        &shaping_filters()[..],
+        &rate_scales_and_translational_washout()[..],
+        &rate_washouts()[..],
+        &limit_factors_and_high_passes()[..],
     ]
     .concat()
+}
+
+/// The rate washout's break frequencies (0 = off: the scaled rate passes unchanged, and the
+/// filter's response is continuous in ω down to 0, so the search can switch it off).
+fn rate_washouts() -> [Param; 3] {
+    [
+        param!(
+            "rate_washout_radps[0]",
+            0.0,
+            1.0,
+            Linear,
+            "roll rate washout ω_p, rad/s (0 = off)",
+            rate_washout_radps[0]
+        ),
+        param!(
+            "rate_washout_radps[1]",
+            0.0,
+            1.0,
+            Linear,
+            "pitch rate washout ω_q, rad/s (0 = off)",
+            rate_washout_radps[1]
+        ),
+        param!(
+            "rate_washout_radps[2]",
+            0.0,
+            1.0,
+            Linear,
+            "yaw rate washout ω_r, rad/s (0 = off)",
+            rate_washout_radps[2]
+        ),
+    ]
 }
 
 /// The heave high-pass and the surge and sway tilt low-passes.
