@@ -19,7 +19,7 @@ Deterministic: no wall clock, no unseeded randomness (JSBSim's turbulence uses
 atmosphere/randomseed, set to a fixed value), fixed formatting. Same JSBSim version and Python
 give byte-identical files; make-flights.sh pins the JSBSim version.
 
-Usage: make_flights.py [--out DIR] [--only NAME ...]
+Usage: make_flights.py [--set training|validation] [--out DIR] [--only NAME ...]
 """
 
 import argparse
@@ -135,6 +135,7 @@ class Flight:
         self.sum_a = [0.0] * 6
         self.sum_b = [0.0] * 6
         self.chatter_max = [0.0] * 6
+        self.chatter_t = [0.0] * 6  # end of the window with the most chatter, s
 
     def __getitem__(self, name):
         return self.fdm[name]
@@ -181,7 +182,8 @@ class Flight:
                 for i in range(6):
                     if self.sum_b[i] > 4.0 * self.sum_a[i]:
                         c = self.sum_b[i] / CHATTER_WINDOW
-                        self.chatter_max[i] = max(self.chatter_max[i], c)
+                        if c > self.chatter_max[i]:
+                            self.chatter_max[i], self.chatter_t[i] = c, self.t
                     self.sum_a[i] = self.sum_b[i] = 0.0
             if self.k % 2 == 1:
                 vals = [f[p] for p in ROW_PROPS]
@@ -216,7 +218,7 @@ class Flight:
             if c > lim:
                 raise RuntimeError(
                     f"{name}: period-2 chatter in {HEADER.split(',')[2 + (i if i < 3 else i + 3)]}:"
-                    f" {c:.4g} > {lim}"
+                    f" {c:.4g} > {lim} (in the 0.5 s before t = {self.chatter_t[i]:.1f} s)"
                 )
 
     def write(self, path):
@@ -646,6 +648,358 @@ def aggressive_f16():
     return fl
 
 
+# ============================================================================================
+# The validation (hold-out) set: flights the tuner never sees (data/validation/). They differ
+# from the training flights above in aircraft, manoeuvre and conditions.
+# ============================================================================================
+
+
+def wind_from(fl, from_deg, kts):
+    """A steady wind blowing FROM `from_deg` (true), `kts` knots."""
+    to = (from_deg + 180.0) * DEG
+    fl["atmosphere/wind-north-fps"] = kts * KT / FT * math.cos(to)
+    fl["atmosphere/wind-east-fps"] = kts * KT / FT * math.sin(to)
+
+
+def turbulence(fl, seed, severity, wind20_kts):
+    """JSBSim's MIL-F-8785C (Dryden) turbulence with a fixed random seed."""
+    fl["atmosphere/randomseed"] = seed
+    fl["atmosphere/turb-type"] = 3
+    fl["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = wind20_kts * KT / FT
+    fl["atmosphere/turbulence/milspec/severity"] = severity
+
+
+# --------------------------------------------------------------------------------------------
+# V1. 737 rejected take-off: take-off thrust, brake release, abort at 100 kt, max braking
+# --------------------------------------------------------------------------------------------
+
+RTO_ABORT_KTS = 100.0
+RTO_BRAKE = 0.6  # of the pedal: 0.43 g, the deceleration of a maximum-effort stop on a dry runway
+RTO_TAXI_KTS = 12.0  # the brakes are let off here and the aircraft turns off the runway
+
+
+def rejected_takeoff_737():
+    fl = Flight("737")
+    fl.init("reset00")
+    fl["propulsion/set-running"] = -1
+    throttles(fl, 0.0, 2)
+    brakes(fl, 1.0)
+    fl["fcs/flap-cmd-norm"] = 0.25
+    fl["gear/gear-cmd-norm"] = 1.0
+    ap = Autopilot(fl, 2)
+    psi0 = fl["attitude/psi-rad"]
+    for _ in range(int(8 / DT)):  # settle on the gear (not recorded)
+        ap.rudder_ground(psi0)
+        fl.step()
+    fl.start_recording()
+    mode, t_mode = "idle", 0.0
+    psi_cmd = psi0
+    while True:
+        t = fl.t
+        new = None
+        if mode == "idle" and t >= 4.0:
+            new = "spool-up"
+        elif mode == "spool-up" and t >= 10.0:
+            new = "roll"
+        elif mode == "roll" and fl.vc() >= RTO_ABORT_KTS:
+            new = "reject"
+        elif mode == "reject" and fl["velocities/vg-fps"] * FT < RTO_TAXI_KTS * KT:
+            new = "taxi-off"
+        elif mode == "taxi-off" and t - t_mode >= 16.0:
+            break
+        if new is not None:
+            mode, t_mode = new, t
+            if DEBUG:
+                print("%s at t %.2f vc %.1f" % (mode, t, fl.vc()), file=sys.stderr)
+        fl.phase = mode
+        fl["fcs/elevator-cmd-norm"] = 0.0
+        if mode in ("spool-up", "roll"):
+            throttles(fl, 1.0, 2)
+            brakes(fl, 1.0 if mode == "spool-up" else 0.0)
+        elif mode == "reject":
+            # The abort as flown: thrust to idle at once, the brakes up to RTO_BRAKE within
+            # 0.6 s, ground spoilers, reversers deployed from 1 s (reverse thrust from 2.5 s),
+            # stowed at 60 kt.
+            dt_r = t - t_mode
+            throttles(fl, 0.0, 2)
+            brakes(fl, RTO_BRAKE * clamp(dt_r / 0.6, 0.0, 1.0))
+            fl["fcs/spoiler-cmd-norm"] = 1.0
+            fl["fcs/speedbrake-cmd-norm"] = 1.0
+            rev = 2.1 * clamp((dt_r - 1.0) / 1.5, 0.0, 1.0) if fl.vc() > 60.0 else 0.0
+            for e in range(2):
+                fl[f"propulsion/engine[{e}]/reverser-angle-rad"] = rev
+            if rev > 0.0:
+                throttles(fl, 0.7 * clamp((dt_r - 2.5) / 2.0, 0.0, 1.0), 2)
+        elif mode == "taxi-off":
+            # Brakes let off (stopping under brakes, JSBSim's tyres stick and slip step by
+            # step: chatter), idle thrust, a 90 deg turn to the right off the runway, the
+            # speed held near 10 kt by light braking.
+            throttles(fl, 0.0, 2)
+            for e in range(2):
+                fl[f"propulsion/engine[{e}]/reverser-angle-rad"] = 0.0
+            fl["fcs/spoiler-cmd-norm"] = 0.0
+            fl["fcs/speedbrake-cmd-norm"] = 0.0
+            if t - t_mode > 3.0:
+                psi_cmd = min(psi0 + 90 * DEG, psi_cmd + 8 * DEG * DT)
+            brakes(fl, 0.0)
+        ap.rudder_ground(psi_cmd)
+        fl.step()
+        if fl.t > 100.0:
+            raise RuntimeError("rejected take-off: not slowed within 100 s")
+    return fl
+
+
+# --------------------------------------------------------------------------------------------
+# V2. C172 take-off and climb-out in a gusty crosswind
+# --------------------------------------------------------------------------------------------
+
+C172_VR_KTS = 55.0
+C172_VY_KTS = 74.0
+
+
+def takeoff_crosswind_c172():
+    fl = Flight("c172p")
+    # JSBSim's c172p on the runway (reset00, heading 150), already rolling at 25 kt: JSBSim's
+    # aerodynamics are not valid for a 90 deg crosswind at a standstill (sideslip 90 deg, angle
+    # of attack past 90 deg: the model shakes on its gear), so the roll starts at 25 kt.
+    fl.init("reset00", ic={"u-fps": 25.0 * KT / FT})
+    fl["propulsion/set-running"] = -1
+    fl["fcs/mixture-cmd-norm"] = 1.0
+    psi0 = fl["attitude/psi-rad"]
+    # 15 kt from 90 deg right of the runway (from 240), light turbulence (seed 31).
+    wind_from(fl, psi0 / DEG + 90.0, 15.0)
+    turbulence(fl, 31, 2, 15.0)
+    ap = Autopilot(fl, 1, kq=2.0, kqi=2.0, k_phi=1.0, k_p=0.5, throttle0=1.0)
+    throttles(fl, 0.4, 1)
+    for _ in range(int(2 / DT)):  # settle on the gear (not recorded)
+        fl["fcs/aileron-cmd-norm"] = 0.5
+        ap.rudder_ground(psi0)
+        fl.step()
+    fl.start_recording()
+    h_gear = fl["position/h-agl-ft"]  # standing on the gear
+    mode, t_mode = "roll", 0.0
+    theta_cmd = 0.0
+    climb = Pid(0.6 * DEG, 0.1 * DEG, lo=-4 * DEG, hi=6 * DEG)
+    while fl.t < 75.0:
+        t = fl.t
+        on_ground = any(fl.wow(u) for u in range(3))
+        height = fl["position/h-agl-ft"] - h_gear
+        new = None
+        if mode == "roll" and fl.vc() >= C172_VR_KTS:
+            new = "rotate"
+        elif mode == "rotate" and not on_ground and height > 20.0:
+            new = "climb"
+        if new is not None:
+            mode, t_mode = new, t
+            if DEBUG:
+                print("%s at t %.2f vc %.1f" % (mode, t, fl.vc()), file=sys.stderr)
+        fl.phase = mode
+        throttles(fl, 0.4 + 0.6 * clamp(t / 1.5, 0.0, 1.0), 1)  # full power over 1.5 s
+        track_err = wrap_pi(psi0 - fl["flight-path/psi-gt-rad"])
+        if mode == "roll":
+            # The crosswind technique: aileron into the wind on the roll, eased with speed.
+            fl["fcs/aileron-cmd-norm"] = clamp(0.5 * (1.0 - fl.vc() / 70.0), 0.0, 0.5)
+            ap.rudder_ground(psi0, steer=True)
+            fl["fcs/elevator-cmd-norm"] = 0.0
+        elif mode == "rotate":
+            # Rotation to 7 deg and lift-off; up to 20 ft the nose is held along the runway
+            # with the rudder and the drift stopped with the bank (wing low): no crab near the
+            # ground, where a touch with sideslip would load the gear sideways.
+            theta_cmd = min(7 * DEG, theta_cmd + 3 * DEG * DT)
+            ap.elevator(theta_cmd, qmax=4 * DEG)
+            ap.rudder_ground(psi0, steer=on_ground and fl.wow(0))
+            if on_ground:
+                fl["fcs/aileron-cmd-norm"] = clamp(0.5 * (1.0 - fl.vc() / 70.0), 0.0, 0.5)
+            else:
+                ap.bank(clamp(2.0 * track_err, -8 * DEG, 8 * DEG))
+        else:
+            # Climb at Vy: the pitch attitude from the speed error; the ground track held along
+            # the runway by the bank; the rudder nulls the sideslip, so the aircraft turns into
+            # the wind and crabs.
+            theta_cmd += clamp(8 * DEG + climb(fl.vc() - C172_VY_KTS) - theta_cmd,
+                               -2 * DEG * DT, 2 * DEG * DT)
+            ap.elevator(theta_cmd, qmax=3 * DEG)
+            ap.bank(clamp(2.0 * track_err, -10 * DEG, 10 * DEG))
+            ap.rudder_air()
+            fl["fcs/steer-cmd-norm"] = 0.0
+        fl.step()
+    return fl
+
+
+# --------------------------------------------------------------------------------------------
+# V3. 737 go-around: approach, TOGA thrust, rotation, flaps 15, gear up, climb
+# --------------------------------------------------------------------------------------------
+
+GA_HEIGHT_FT = 200.0
+
+
+def go_around_737():
+    fl = Flight("737")
+
+    def config(f):
+        f["fcs/flap-cmd-norm"] = 1.0
+        f["gear/gear-cmd-norm"] = 1.0
+
+    air_start(fl, 620.0, LAND_VREF_KTS, 270.0, gamma_deg=-3.0, setup=config)
+    ap = Autopilot(fl, 2, throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    mode, t_mode = "approach", 0.0
+    theta_ga = 0.0
+    settle = int(15 / DT)  # the loops settle on the glide path (not recorded)
+    n = 0
+    while True:
+        if n == settle:
+            fl.start_recording()
+        n += 1
+        t = fl.t
+        h = fl["position/h-agl-ft"] - GEAR_HEIGHT_FT
+        if mode == "approach" and fl.recording and h <= GA_HEIGHT_FT:
+            mode, t_mode = "go-around", t
+            theta_ga = fl["attitude/theta-rad"]
+            fl["fcs/flap-cmd-norm"] = 0.5  # flaps 15
+            if DEBUG:
+                print("go-around at t %.2f vc %.1f" % (t, fl.vc()), file=sys.stderr)
+        elif mode == "go-around" and fl.hdot() > 10.0 and t - t_mode > 3.0:
+            mode, t_mode = "climb", t
+            fl["gear/gear-cmd-norm"] = 0.0
+        elif mode == "climb" and fl.recording and t >= 75.0:
+            break
+        fl.phase = mode
+        if mode == "approach":
+            ap.elevator(ap.theta_for_hdot(-fl["velocities/vt-fps"] * math.sin(3.0 * DEG)))
+            ap.throttle(LAND_VREF_KTS)
+        else:
+            # TOGA: thrust up over 3 s, the pitch attitude to 15 deg at 2.5 deg/s; at 1 500 ft
+            # above the go-around the attitude is lowered to 10 deg to accelerate.
+            thr0 = ap.speed.i
+            throttles(fl, thr0 + (1.0 - thr0) * clamp((t - t_mode) / 3.0, 0.0, 1.0)
+                      if mode == "go-around" else 1.0, 2)
+            target = 15 * DEG if h < GA_HEIGHT_FT + 1500.0 else 10 * DEG
+            theta_ga += clamp(target - theta_ga, -1.5 * DEG * DT, 2.5 * DEG * DT)
+            ap.elevator(theta_ga, qmax=3 * DEG)
+        ap.bank(0.0)
+        ap.rudder_air()
+        fl.step()
+        if fl.t > 120.0:
+            raise RuntimeError("go-around: no climb within 120 s")
+    return fl
+
+
+# --------------------------------------------------------------------------------------------
+# V4. 737 banked turns (35 deg left, 45 deg right) in moderate turbulence
+# --------------------------------------------------------------------------------------------
+
+
+def turns_turbulence_737():
+    fl = Flight("737")
+    air_start(fl, 8000.0, 250.0, 150.0)
+    turbulence(fl, 77, 3, 30.0)
+    ap = Autopilot(fl, 2, throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    h_ref = fl["position/h-sl-ft"]
+    plan = [(8, "straight", 0), (38, "turn-left", -35), (50, "straight", 0),
+            (80, "turn-right", 45), (92, "straight", 0)]
+    phi_cmd = 0.0
+    settle = int(5 / DT)
+    n = 0
+    while True:
+        if n == settle:
+            fl.start_recording()
+        n += 1
+        t = fl.t
+        seg = next((p for p in plan if t < p[0]), None)
+        if seg is None:
+            break
+        fl.phase = seg[1] if fl.recording else "straight"
+        target = seg[2] * DEG if fl.recording else 0.0
+        phi_cmd += clamp(target - phi_cmd, -5 * DEG * DT, 5 * DEG * DT)  # 5 deg/s roll-in
+        ap.bank(phi_cmd)
+        ap.rudder_air()
+        ap.elevator(ap.theta_for_hdot(clamp(0.2 * (h_ref - fl["position/h-sl-ft"]), -15, 15)))
+        ap.throttle(250.0)
+        fl.step()
+    return fl
+
+
+# --------------------------------------------------------------------------------------------
+# V5. F-16: high-speed run, split-S, barrel roll
+# --------------------------------------------------------------------------------------------
+
+
+def split_s_f16():
+    fl = Flight("f16")
+    air_start(fl, 14000.0, 330.0, 90.0)
+    ap = Autopilot(fl, 1, k_phi=2.0, k_p=0.3, k_beta=3.0, beta_max=1.0,
+                   throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    nz_loop = Pid(0.15, 0.4)
+    h_ref = fl["position/h-sl-ft"]
+    mode, t_mode = "run", 0.0
+    rolled = 0.0
+    phi_cmd = 0.0
+    dived = False
+    fl.start_recording()
+    while fl.t < 80.0:
+        t = fl.t
+        theta = fl["attitude/theta-rad"]
+        phi = fl["attitude/phi-rad"]
+        new = None
+        if mode == "run" and t >= 6.0:
+            new = "roll-inverted"
+        elif mode == "roll-inverted" and rolled >= math.pi - 2 * DEG:
+            new = "split-s"
+        elif mode == "split-s":
+            dived = dived or theta < -60 * DEG
+            if dived and abs(phi) < 90 * DEG and theta > -2 * DEG:
+                new = "level"
+        elif mode == "level" and t - t_mode >= 12.0:
+            new = "pull-up"
+        elif mode == "pull-up" and theta >= 20 * DEG:
+            new = "barrel-roll"
+        elif mode == "barrel-roll" and rolled >= 2 * math.pi - 2 * DEG:
+            new = "level-out"
+        if new is not None:
+            mode, t_mode = new, t
+            rolled = 0.0
+            if new in ("level", "level-out"):
+                h_ref = fl["position/h-sl-ft"]
+            if DEBUG:
+                print("%s at t %.2f vc %.1f h %.0f" % (mode, t, fl.vc(), fl["position/h-sl-ft"]),
+                      file=sys.stderr)
+        fl.phase = mode
+        dt_m = t - t_mode
+        if mode == "roll-inverted":
+            # Half an aileron roll (about 90 deg/s), out in proportion over the last 40 deg.
+            rolled += fl["velocities/p-rad_sec"] * DT
+            fl["fcs/aileron-cmd-norm"] = 0.45 * clamp(min(dt_m / 0.5, (math.pi - rolled) / (40 * DEG)),
+                                                      0.0, 1.0)
+            nz_cmd = 1.0 * math.cos(phi)  # push as it rolls: no altitude lost to the roll
+        elif mode == "split-s":
+            # Inverted, pull 5 g through the half loop; the wings held level to the loop.
+            fl["fcs/aileron-cmd-norm"] = 0.0
+            nz_cmd = 1.0 + 4.0 * clamp(dt_m / 1.5, 0.0, 1.0)
+        elif mode == "pull-up":
+            fl["fcs/aileron-cmd-norm"] = 0.0
+            nz_cmd = 1.0 + 2.0 * clamp(dt_m / 1.0, 0.0, 1.0)
+        elif mode == "barrel-roll":
+            # A barrel roll from a 20 deg climb: 3 g held while rolling right at about
+            # 40 deg/s, one turn.
+            rolled += fl["velocities/p-rad_sec"] * DT
+            fl["fcs/aileron-cmd-norm"] = 0.22 * clamp(min(dt_m / 0.5, (2 * math.pi - rolled) / (40 * DEG)),
+                                                      0.0, 1.0)
+            nz_cmd = 3.0
+        else:
+            phi_cmd = 0.0
+            ap.bank(phi_cmd)
+            hdot_cmd = clamp(0.1 * (h_ref - fl["position/h-sl-ft"]), -30.0, 30.0)
+            nz_cmd = (1.0 + 0.01 * (hdot_cmd - fl.hdot())) / max(math.cos(phi), 0.2)
+            if mode == "level" and dt_m < 3.0:
+                nz_cmd = max(nz_cmd, 1.0 + 4.0 * (1.0 - dt_m / 3.0))  # the pull eased out
+            nz_cmd = clamp(nz_cmd, -1.0, 5.0)
+        fl["fcs/elevator-cmd-norm"] = -nz_loop(nz_cmd - fl["accelerations/Nz"])
+        ap.rudder_air()
+        ap.throttle(330.0 if mode in ("roll-inverted", "split-s") else 450.0)
+        fl.step()
+    return fl
+
+
 FLIGHTS = {
     "jsbsim-737-takeoff": takeoff_737,
     "jsbsim-737-landing": landing_737,
@@ -654,20 +1008,40 @@ FLIGHTS = {
     "jsbsim-f16-aggressive": aggressive_f16,
 }
 
+# The hold-out set (data/validation/): never used for tuning.
+VALIDATION = {
+    "jsbsim-737-rejected-takeoff": rejected_takeoff_737,
+    "jsbsim-c172-takeoff-crosswind": takeoff_crosswind_c172,
+    "jsbsim-737-go-around": go_around_737,
+    "jsbsim-737-turns-turbulence": turns_turbulence_737,
+    "jsbsim-f16-split-s": split_s_f16,
+}
+SETS = {"training": FLIGHTS, "validation": VALIDATION}
+
 
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "..", "data"))
+    ap.add_argument("--set", choices=sorted(SETS), default="training",
+                    help="training: data/jsbsim-*.csv; validation: the hold-out set,"
+                         " data/validation/jsbsim-*.csv")
+    ap.add_argument("--out", default=None,
+                    help="output directory (default data/ or data/validation/)")
     ap.add_argument("--only", nargs="*", default=None)
     args = ap.parse_args(argv)
-    for name, fn in FLIGHTS.items():
+    out = args.out
+    if out is None:
+        out = os.path.join(os.path.dirname(__file__), "..", "..", "data")
+        if args.set == "validation":
+            out = os.path.join(out, "validation")
+    os.makedirs(out, exist_ok=True)
+    for name, fn in SETS[args.set].items():
         if args.only and name not in args.only:
             continue
         fl = fn()
         fl.check_chatter(name)
         if DEBUG:
             print(name, "chatter", ["%.2g" % c for c in fl.chatter_max], file=sys.stderr)
-        path = os.path.join(args.out, name + ".csv")
+        path = os.path.join(out, name + ".csv")
         fl.write(path)
         print(f"{path}: {len(fl.rows)} rows, {len(fl.rows) / 60.0:.1f} s")
 
