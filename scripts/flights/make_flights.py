@@ -935,6 +935,7 @@ def split_s_f16():
     rolled = 0.0
     phi_cmd = 0.0
     dived = False
+    nz_prev = 1.0
     fl.start_recording()
     while fl.t < 80.0:
         t = fl.t
@@ -958,6 +959,7 @@ def split_s_f16():
         if new is not None:
             mode, t_mode = new, t
             rolled = 0.0
+            phi_cmd = phi
             if new in ("level", "level-out"):
                 h_ref = fl["position/h-sl-ft"]
             if DEBUG:
@@ -986,15 +988,29 @@ def split_s_f16():
                                                       0.0, 1.0)
             nz_cmd = 3.0
         else:
-            phi_cmd = 0.0
+            # Wings levelled from where the phase found them at 30 deg/s (a step in the bank
+            # command would be a roll-acceleration spike through the F-16's rate-command FCS).
+            phi_cmd += clamp(-phi_cmd, -30 * DEG * DT, 30 * DEG * DT)
             ap.bank(phi_cmd)
             hdot_cmd = clamp(0.1 * (h_ref - fl["position/h-sl-ft"]), -30.0, 30.0)
-            nz_cmd = (1.0 + 0.01 * (hdot_cmd - fl.hdot())) / max(math.cos(phi), 0.2)
+            nz_cmd = (1.0 + 0.005 * (hdot_cmd - fl.hdot())) / max(math.cos(phi), 0.2)
             if mode == "level" and dt_m < 3.0:
                 nz_cmd = max(nz_cmd, 1.0 + 4.0 * (1.0 - dt_m / 3.0))  # the pull eased out
-            nz_cmd = clamp(nz_cmd, -1.0, 5.0)
+            nz_cmd = clamp(nz_cmd, 0.3, 5.0)  # levelling off: pushed to 0.3 g at most
+        # The load factor changes at most 3 g/s (no slam from 3 g to a push at a phase change).
+        nz_cmd = clamp(nz_cmd, nz_prev - 3.0 * DT, nz_prev + 3.0 * DT)
+        nz_prev = nz_cmd
         fl["fcs/elevator-cmd-norm"] = -nz_loop(nz_cmd - fl["accelerations/Nz"])
-        ap.rudder_air()
+        if mode in ("roll-inverted", "barrel-roll"):
+            # Feet off the pedals in the rolls (the FCS's aileron-rudder interconnect
+            # coordinates); the sideslip loop restarts from neutral after them.
+            fl["fcs/rudder-cmd-norm"] = 0.0
+            ap.beta.i = 0.0
+        else:
+            ap.rudder_air()
+            if mode in ("split-s", "level-out") and dt_m < 1.0:
+                # The sideslip loop faded in over 1 s after a roll (no rudder step).
+                fl["fcs/rudder-cmd-norm"] = dt_m * fl["fcs/rudder-cmd-norm"]
         ap.throttle(330.0 if mode in ("roll-inverted", "split-s") else 450.0)
         fl.step()
     return fl
