@@ -34,7 +34,7 @@ if [[ "${1:-}" == "--validation" ]]; then
     set_name=validation
     data="$root/data/validation"
     names=(jsbsim-737-rejected-takeoff jsbsim-c172-takeoff-crosswind jsbsim-737-go-around
-           jsbsim-737-turns-turbulence jsbsim-f16-split-s)
+           jsbsim-737-turns-turbulence jsbsim-f16-split-s jsbsim-c172-stall)
 fi
 
 if [[ "${1:-}" == "--check" ]]; then

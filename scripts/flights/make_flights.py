@@ -1016,6 +1016,88 @@ def split_s_f16():
     return fl
 
 
+# --------------------------------------------------------------------------------------------
+# V6. C172 power-on stall and recovery (calm air)
+# --------------------------------------------------------------------------------------------
+
+
+def stall_c172():
+    fl = Flight("c172p")
+    air_start(fl, 4500.0, 90.0, 300.0)
+    ap = Autopilot(fl, 1, kq=2.0, kqi=2.0, k_phi=1.0, k_p=0.5, k_gamma=(1.2, 0.25),
+                   throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    climb = Pid(0.6 * DEG, 0.1 * DEG, lo=-4 * DEG, hi=6 * DEG)
+    bank_i = Pid(0.0, 0.5, lo=-0.4, hi=0.4)
+    h_ref = fl["position/h-sl-ft"]
+    mode, t_mode = "cruise", 0.0
+    theta_cmd = 0.0
+    elev = 0.0
+    fl.start_recording()
+    while fl.t < 75.0:
+        t = fl.t
+        alpha = fl["aero/alpha-deg"]
+        new = None
+        if mode == "cruise" and t >= 5.0:
+            new = "slow-down"
+        elif mode == "slow-down" and alpha >= STALL_ALPHA_DEG:
+            new = "stall"
+        elif mode == "stall" and (t - t_mode >= 4.0 or fl["velocities/q-rad_sec"] < -8 * DEG):
+            new = "recover"
+        elif mode == "recover" and fl.vc() >= 65.0 and t - t_mode >= 2.0:
+            new = "climb"
+        if new is not None:
+            mode, t_mode = new, t
+            theta_cmd = fl["attitude/theta-rad"]
+            elev = fl["fcs/elevator-cmd-norm"]
+            if DEBUG:
+                print("%s at t %.2f vc %.1f alpha %.1f" % (mode, t, fl.vc(), alpha), file=sys.stderr)
+        fl.phase = mode
+        dt_m = t - t_mode
+        if mode == "cruise":
+            ap.elevator(ap.theta_for_hdot(clamp(0.2 * (h_ref - fl["position/h-sl-ft"]), -8, 8)))
+            ap.throttle(90.0)
+        elif mode == "slow-down":
+            # A power-on (departure) stall: full power, the nose raised at 3 deg/s to 25 deg and
+            # held while the speed bleeds off, until the angle of attack reaches 15 deg.
+            throttles(fl, 1.0, 1)
+            theta_cmd = min(STALL_PITCH, theta_cmd + 3 * DEG * DT)
+            ap.elevator(theta_cmd, qmax=4 * DEG)
+        elif mode == "stall":
+            # The stick brought a little further back over 1 s and held: the stall break.
+            fl["fcs/elevator-cmd-norm"] = elev - STALL_STICK * clamp(dt_m, 0.0, 1.0)
+        elif mode == "recover":
+            # Recovery: stick forward over 1 s, then the pitch attitude to -4 deg (the loop
+            # from neutral), full power kept, wings level; the dive pulled out at 2 deg/s once
+            # the speed passes 58 kt.
+            if dt_m < 1.0:
+                fl["fcs/elevator-cmd-norm"] = elev + STALL_RELEASE * clamp(dt_m, 0.0, 1.0)
+                ap.pitch.i = 0.0
+                theta_cmd = fl["attitude/theta-rad"]
+            else:
+                target = -4 * DEG if fl.vc() < 58.0 else 4 * DEG
+                theta_cmd += clamp(target - theta_cmd, -6 * DEG * DT, 2 * DEG * DT)
+                ap.elevator(theta_cmd, qmax=6 * DEG)
+        else:
+            throttles(fl, 1.0, 1)
+            theta_cmd += clamp(8 * DEG + climb(fl.vc() - C172_VY_KTS) - theta_cmd,
+                               -2 * DEG * DT, 2 * DEG * DT)
+            ap.elevator(theta_cmd, qmax=3 * DEG)
+        # Wings level, with an integral (full power at low speed needs a steady right aileron
+        # against the engine's left-turning tendency).
+        ap.bank(0.0)
+        fl["fcs/aileron-cmd-norm"] = clamp(
+            fl["fcs/aileron-cmd-norm"] + bank_i(-fl["attitude/phi-rad"]), -1.0, 1.0)
+        ap.rudder_air()
+        fl.step()
+    return fl
+
+
+STALL_ALPHA_DEG = 15.0
+STALL_STICK = 0.15  # further aft in the stall, of the elevator command's travel
+STALL_PITCH = 25 * DEG
+STALL_RELEASE = 0.3  # the stick moved forward by this much of its travel to break the stall  # elevator command held in the stall (JSBSim's -1 is full nose up)
+
+
 FLIGHTS = {
     "jsbsim-737-takeoff": takeoff_737,
     "jsbsim-737-landing": landing_737,
@@ -1031,6 +1113,7 @@ VALIDATION = {
     "jsbsim-737-go-around": go_around_737,
     "jsbsim-737-turns-turbulence": turns_turbulence_737,
     "jsbsim-f16-split-s": split_s_f16,
+    "jsbsim-c172-stall": stall_c172,
 }
 SETS = {"training": FLIGHTS, "validation": VALIDATION}
 
