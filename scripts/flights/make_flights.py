@@ -924,6 +924,23 @@ def turns_turbulence_737():
 # --------------------------------------------------------------------------------------------
 
 
+def split_s_next(mode, dt_m, t, theta, phi, rolled, dived):
+    """The F-16 flight's next phase, or None."""
+    if mode == "run" and t >= 6.0:
+        return "roll-inverted"
+    if mode == "roll-inverted" and rolled >= math.pi - 2 * DEG:
+        return "split-s"
+    if mode == "split-s" and dived and abs(phi) < 90 * DEG and theta > -2 * DEG:
+        return "level"  # through the vertical (Euler angles flipped) and back to level
+    if mode == "level" and dt_m >= 12.0:
+        return "pull-up"
+    if mode == "pull-up" and theta >= 20 * DEG:
+        return "barrel-roll"
+    if mode == "barrel-roll" and rolled >= 2 * math.pi - 2 * DEG:
+        return "level-out"
+    return None
+
+
 def split_s_f16():
     fl = Flight("f16")
     air_start(fl, 14000.0, 330.0, 90.0)
@@ -941,21 +958,8 @@ def split_s_f16():
         t = fl.t
         theta = fl["attitude/theta-rad"]
         phi = fl["attitude/phi-rad"]
-        new = None
-        if mode == "run" and t >= 6.0:
-            new = "roll-inverted"
-        elif mode == "roll-inverted" and rolled >= math.pi - 2 * DEG:
-            new = "split-s"
-        elif mode == "split-s":
-            dived = dived or theta < -60 * DEG
-            if dived and abs(phi) < 90 * DEG and theta > -2 * DEG:
-                new = "level"
-        elif mode == "level" and t - t_mode >= 12.0:
-            new = "pull-up"
-        elif mode == "pull-up" and theta >= 20 * DEG:
-            new = "barrel-roll"
-        elif mode == "barrel-roll" and rolled >= 2 * math.pi - 2 * DEG:
-            new = "level-out"
+        dived = dived or (mode == "split-s" and theta < -60 * DEG)
+        new = split_s_next(mode, t - t_mode, t, theta, phi, rolled, dived)
         if new is not None:
             mode, t_mode = new, t
             rolled = 0.0
@@ -970,8 +974,8 @@ def split_s_f16():
         if mode == "roll-inverted":
             # Half an aileron roll (about 90 deg/s), out in proportion over the last 40 deg.
             rolled += fl["velocities/p-rad_sec"] * DT
-            fl["fcs/aileron-cmd-norm"] = 0.45 * clamp(min(dt_m / 0.5, (math.pi - rolled) / (40 * DEG)),
-                                                      0.0, 1.0)
+            left = (math.pi - rolled) / (40 * DEG)
+            fl["fcs/aileron-cmd-norm"] = 0.45 * clamp(min(dt_m / 0.5, left), 0.0, 1.0)
             nz_cmd = 1.0 * math.cos(phi)  # push as it rolls: no altitude lost to the roll
         elif mode == "split-s":
             # Inverted, pull 5 g through the half loop; the wings held level to the loop.
@@ -984,8 +988,8 @@ def split_s_f16():
             # A barrel roll from a 20 deg climb: 3 g held while rolling right at about
             # 40 deg/s, one turn.
             rolled += fl["velocities/p-rad_sec"] * DT
-            fl["fcs/aileron-cmd-norm"] = 0.22 * clamp(min(dt_m / 0.5, (2 * math.pi - rolled) / (40 * DEG)),
-                                                      0.0, 1.0)
+            left = (2 * math.pi - rolled) / (40 * DEG)
+            fl["fcs/aileron-cmd-norm"] = 0.22 * clamp(min(dt_m / 0.5, left), 0.0, 1.0)
             nz_cmd = 3.0
         else:
             # Wings levelled from where the phase found them at 30 deg/s (a step in the bank
@@ -1050,7 +1054,8 @@ def stall_c172():
             theta_cmd = fl["attitude/theta-rad"]
             elev = fl["fcs/elevator-cmd-norm"]
             if DEBUG:
-                print("%s at t %.2f vc %.1f alpha %.1f" % (mode, t, fl.vc(), alpha), file=sys.stderr)
+                print("%s at t %.2f vc %.1f alpha %.1f" % (mode, t, fl.vc(), alpha),
+                      file=sys.stderr)
         fl.phase = mode
         dt_m = t - t_mode
         if mode == "cruise":
@@ -1092,10 +1097,10 @@ def stall_c172():
     return fl
 
 
-STALL_ALPHA_DEG = 15.0
-STALL_STICK = 0.15  # further aft in the stall, of the elevator command's travel
-STALL_PITCH = 25 * DEG
-STALL_RELEASE = 0.3  # the stick moved forward by this much of its travel to break the stall  # elevator command held in the stall (JSBSim's -1 is full nose up)
+STALL_ALPHA_DEG = 15.0  # angle of attack where the stall phase starts
+STALL_PITCH = 25 * DEG  # the pitch attitude held in the zoom
+STALL_STICK = 0.15  # the stick brought this much of its travel further back in the stall
+STALL_RELEASE = 0.3  # and moved forward by this much to break it
 
 
 FLIGHTS = {
