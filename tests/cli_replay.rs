@@ -409,3 +409,38 @@ fn an_output_that_cannot_be_created_fails_with_its_name() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The two aggressive F-16 flights (training and hold-out) ride the legs' bounds for seconds
+/// on end: no step past any limit and no step from the legs-braked-one-by-one fallback, on
+/// the default preset and on table-v. Before the coasting-factor search also tried each
+/// sample projected onto the legs' windows, a leg riding its bound (velocity ±1e-9 m/s) left
+/// every reference off its window by the curvature of eq. (A1): 11 fallback steps on the
+/// split-S at the default, 414 (and 49 past the acceleration limit) with a tuned set, 484 on
+/// the training F-16 with table-v.
+#[test]
+fn the_aggressive_flights_stay_inside_every_limit_without_the_fallback() {
+    let dir = scratch("aggressive");
+    let table_v = dir.join("table-v.toml");
+    std::fs::write(&table_v, "[washout]\npreset = \"table-v\"\n").unwrap();
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data");
+    for flight in [
+        "jsbsim-f16-aggressive.csv",
+        "validation/jsbsim-f16-split-s.csv",
+    ] {
+        for params in [None, Some(table_v.to_str().unwrap())] {
+            let mut extra = vec!["--summary", "--json"];
+            if let Some(p) = params {
+                extra.extend_from_slice(&["--params", p]);
+            }
+            let out = replay(&Path::new(root).join(flight), &dir.join("out.csv"), &extra);
+            ok(&out);
+            let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+            let violations = v["violations"].as_object().unwrap();
+            assert!(!violations.is_empty());
+            for (name, count) in violations {
+                assert_eq!(count.as_u64(), Some(0), "{flight} {params:?}: {name}");
+            }
+            assert!(v["feasibility_steps"].as_u64().unwrap() > 1000, "{flight}");
+        }
+    }
+}

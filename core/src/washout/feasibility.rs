@@ -23,9 +23,11 @@
 //!   keeps the velocity, no acceleration); where coasting itself would cross a braking
 //!   boundary, the largest `k < 1` that passes (bisection), i.e. the whole motion decelerated
 //!   along its own direction;
-//! - only if no such `k` exists (never seen on any flight or property test; counted as
-//!   `fallback`) each leg takes the velocity of its window nearest to its own, and the pose
-//!   is solved from those lengths (Newton–Raphson).
+//! - only if no such `k` exists (counted as `fallback`) each leg takes the velocity of its
+//!   window nearest to its own, and the pose is solved from those lengths (Newton–Raphson).
+//!   Each sampled `k` is also tried projected onto the legs' windows: a leg riding its
+//!   bound leaves every coasting pose off its window by the curvature of eq. (A1), ≈ 1e-9 m
+//!   (this was the fallback's one cause on the flights in `data/` and `data/validation/`).
 //!
 //! Why this over limiting the rotation upstream: it covers every cause at once (rotation,
 //! translation, a third leg, lead compensation), it is exact for the envelope the daemon
@@ -51,6 +53,8 @@ const STUCK_SCALE: f64 = 0.25;
 /// curvature of every step. The step itself is held to the stroke exactly by the leg
 /// envelope.
 const STOP_SLACK_M: f64 = 1e-4;
+/// A leg slower than this, m/s, is at rest for the coasting-factor window (rounding).
+const LEG_AT_REST_MPS: f64 = 1e-7;
 /// Relative slack on the translational acceleration check, for rounding.
 const ACCEL_SLACK: f64 = 1e-9;
 
@@ -371,10 +375,17 @@ impl Feasibility {
                     .filter(|(p, l)| self.admits(p, l))
             })
             .or_else(|| {
+                // A leg riding its bound leaves every coasting pose off its window by the
+                // curvature of eq. (A1) (≈ 1e-9 m): each sample is also tried projected.
                 let (kl, kh) = self.coast_factor_window();
                 (0..=8)
                     .map(|j| kh - (kh - kl) * j as f64 / 8.0)
-                    .find_map(|k| passes(&coast(k)).map(|l| (coast(k), l)))
+                    .find_map(|k| {
+                        passes(&coast(k)).map(|l| (coast(k), l)).or_else(|| {
+                            self.project(geometry, &coast(k), true)
+                                .filter(|(p, l)| self.admits(p, l))
+                        })
+                    })
             });
         // A step that departs from legs braked one by one is counted as the fallback, whatever
         // the bisection then keeps of the candidate.
@@ -500,6 +511,11 @@ impl Feasibility {
         let [l1, l2] = &self.lengths;
         for i in 0..6 {
             let v = (l1[i] - l2[i]) / dt;
+            if v.abs() < LEG_AT_REST_MPS {
+                // A leg at rest (on its bound, to rounding) bounds no coasting factor: a
+                // velocity of −1e-9 m/s against a window [0, …] would close the window at 0.
+                continue;
+            }
             let (lo, hi) = e.velocity_window(l1[i], v);
             bound(v, lo, hi);
         }
