@@ -60,9 +60,9 @@ fn defaults_print_as_toml_with_the_agreed_ports() {
     );
     assert_eq!(v["control"]["bind"].as_str(), Some("127.0.0.1:47300"));
     // The default washout is the tuned preset, named in the output.
-    assert_eq!(v["washout"]["preset"].as_str(), Some("motiond-1"));
+    assert_eq!(v["washout"]["preset"].as_str(), Some("motiond-2"));
     assert!(
-        text.contains("# washout preset: motiond-1 (version "),
+        text.contains("# washout preset: motiond-2 (version "),
         "{text}"
     );
 }
@@ -91,9 +91,10 @@ fn the_table_v_preset_gives_the_seeds_values_and_file_keys_override_it() {
     assert_eq!(w["preset"].as_str(), Some("table-v"));
     assert_eq!(w["low_pass_x"]["xi"].as_float(), Some(0.028));
     assert_eq!(w["low_pass_y"]["xi"].as_float(), Some(0.5));
-    assert!(
-        w.get("tilt_rate_limit_radps").is_none(),
-        "table-v has no tilt-rate limit"
+    assert_eq!(
+        w["tilt_rate_limit_radps"].as_str(),
+        Some("none"),
+        "table-v has no tilt-rate limit, written so that it reads back as none"
     );
     assert_eq!(w["high_pass_x"]["gain"].as_float(), Some(0.0));
     // The environment chooses the preset over the file; an unknown one is refused by name.

@@ -303,3 +303,35 @@ fn redaction_hides_the_token_only() {
     assert!(!r.to_toml().unwrap().contains("s3cret"));
     assert_eq!(Config::default().redacted(), Config::default());
 }
+
+/// The default preset is what `motiond tune` wrote (README.md gives the command): the
+/// committed output, read as a configuration file, has every washout key and equals
+/// `motiond-2` value for value (the file names `motiond-1`, the preset the search started
+/// from).
+#[test]
+fn the_default_preset_is_the_committed_tune_output_value_for_value() {
+    use motiond_core::washout::{Preset, WashoutParams};
+    let path = repo_file("config/presets/motiond-2.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        text.contains("# command: motiond tune "),
+        "{}",
+        path.display()
+    );
+    let c = load_from_str(&text, "motiond-2.toml", &no_env()).unwrap();
+    assert_eq!(
+        c.washout.preset,
+        Preset::Motiond1,
+        "the start of the search"
+    );
+    let mut tuned = c.washout;
+    tuned.preset = Preset::Motiond2;
+    assert_eq!(tuned, WashoutParams::motiond_2());
+    assert_eq!(Preset::default(), Preset::Motiond2);
+    assert_eq!(WashoutParams::default(), WashoutParams::motiond_2());
+    assert_eq!(Preset::from_name("default"), Some(Preset::Motiond2));
+    // motiond-1 is kept as it was: a configuration naming it keeps its motion.
+    let m1 = load_from_str("[washout]\npreset = \"motiond-1\"\n", "m1.toml", &no_env()).unwrap();
+    assert_eq!(m1.washout, WashoutParams::motiond_1());
+    assert_eq!(m1.washout.rate_scale, [0.816, 0.736, 0.806]);
+}

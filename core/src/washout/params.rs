@@ -275,21 +275,27 @@ pub enum Preset {
     /// reproducing it.
     #[serde(rename = "table-v")]
     TableV,
-    /// motiond's tuned default (see [`WashoutParams::motiond_default`]).
-    #[default]
+    /// motiond's first default (see [`WashoutParams::motiond_1`]): hand-searched, kept so
+    /// that a configuration naming it keeps its motion.
     #[serde(rename = "motiond-1")]
     Motiond1,
+    /// motiond's default (see [`WashoutParams::motiond_2`]): the output of one `motiond
+    /// tune` command from `motiond-1` (README.md, "The washout's presets and the default").
+    #[default]
+    #[serde(rename = "motiond-2")]
+    Motiond2,
 }
 
 impl Preset {
     /// Every preset, for listings.
-    pub const ALL: [Preset; 2] = [Preset::TableV, Preset::Motiond1];
+    pub const ALL: [Preset; 3] = [Preset::TableV, Preset::Motiond1, Preset::Motiond2];
 
     /// The name used in configuration files.
     pub fn name(self) -> &'static str {
         match self {
             Preset::TableV => "table-v",
             Preset::Motiond1 => "motiond-1",
+            Preset::Motiond2 => "motiond-2",
         }
     }
 
@@ -298,6 +304,7 @@ impl Preset {
         match self {
             Preset::TableV => 1,
             Preset::Motiond1 => 1,
+            Preset::Motiond2 => 1,
         }
     }
 
@@ -305,7 +312,8 @@ impl Preset {
     pub fn from_name(name: &str) -> Option<Preset> {
         match name {
             "table-v" => Some(Preset::TableV),
-            "motiond-1" | "default" => Some(Preset::Motiond1),
+            "motiond-1" => Some(Preset::Motiond1),
+            "motiond-2" | "default" => Some(Preset::Motiond2),
             _ => None,
         }
     }
@@ -314,7 +322,8 @@ impl Preset {
     pub fn params(self) -> WashoutParams {
         match self {
             Preset::TableV => WashoutParams::table_v(),
-            Preset::Motiond1 => WashoutParams::motiond_default(),
+            Preset::Motiond1 => WashoutParams::motiond_1(),
+            Preset::Motiond2 => WashoutParams::motiond_2(),
         }
     }
 }
@@ -409,11 +418,15 @@ impl WashoutParams {
         }
     }
 
-    /// motiond's default preset `motiond-1`: the seed's structure with damped filters, a
-    /// 3°/s tilt-rate limit, the input filter and the classical high-pass translational path
-    /// (lateral), tuned on the flights in `data/` (README.md, "The default washout", says
-    /// how).
+    /// The default preset's parameters ([`Preset::default`]).
     pub fn motiond_default() -> WashoutParams {
+        Preset::default().params()
+    }
+
+    /// The preset `motiond-1`: the seed's structure with damped filters, a 3°/s tilt-rate
+    /// limit, the input filter and the classical high-pass translational path (lateral),
+    /// hand-searched on the flights in `data/` (README.md says how).
+    pub fn motiond_1() -> WashoutParams {
         // Found by a seeded random search (perturbations of the best so far, 100 candidates
         // × the six flights in `data/`, objective of README.md "The default washout") from
         // Table V with ξ = 0.7 and the departures switched on; values rounded to 3 digits.
@@ -443,6 +456,78 @@ impl WashoutParams {
             omega_n_radps: 0.3,
         };
         p
+    }
+
+    /// The preset `motiond-2` (the default): every value is the output of the `motiond tune`
+    /// command in README.md ("The washout's presets and the default"), written to
+    /// `config/presets/motiond-2.toml` with its objective and fidelity tables; a test checks
+    /// that this function and that file agree, value for value.
+    pub fn motiond_2() -> WashoutParams {
+        WashoutParams {
+            preset: Preset::Motiond2,
+            vertical_high_pass: VerticalHighPass {
+                k_z1: 0.3510595338892398,
+                xi_z1: 0.9942963957195518,
+                omega_n_z1_radps: 0.2101768797759228,
+                k_z2: 1.0,
+            },
+            low_pass_x: LowPass {
+                k1: 0.5074903008682483,
+                k2: 0.04,
+                xi: 1.3972092779646132,
+                omega_n_radps: 4.268223810814455,
+            },
+            low_pass_y: LowPass {
+                k1: 1.0353181153651885,
+                k2: 0.04,
+                xi: 0.5426874481016438,
+                omega_n_radps: 0.3714672983252593,
+            },
+            shaping_pitch: ShapingChannel {
+                k1: 0.07862017687906823,
+                k2_s: 6.0328647689641315,
+                k3_per_s: 0.001983587070837951,
+            },
+            shaping_roll: ShapingChannel {
+                k1: 0.01431121982832256,
+                k2_s: 3.367895065006554,
+                k3_per_s: 0.004081180858826358,
+            },
+            shaping_yaw: ShapingChannel {
+                k1: 0.0042019146412426486,
+                k2_s: 1.913210756554928,
+                k3_per_s: 0.027661480162098507,
+            },
+            rate_scale: [0.5649291978465928, 0.44487942630868055, 0.845781595308218],
+            rate_washout_radps: [0.0, 0.0, 0.0],
+            washout_a_per_s: [3.2036884477214755, 0.44269988850387165, 0.12520569786541053],
+            washout_b_per_s2: [0.0312858897950906, 0.01580552737486502, 0.07363073044969191],
+            brake_accel_limit_mps2: [5.884, 5.884, 7.8453],
+            brake_gain_per_s: [2.0, 1.0, 2.0],
+            brake_velocity_limit_mps: 0.3048,
+            limit_factor: [2.528978466973692, 2.0865735200936175, 1.5260731103008736],
+            lead_accel_s2: [0.0, 0.0, 0.0],
+            lead_velocity_s: [0.0, 0.0, 0.0],
+            lead_angle_s: [0.0, 0.0, 0.0],
+            include_low_pass_in_vertical: false,
+            exact_tilt_coordination: false,
+            trim_tau_mps: 20.0,
+            trim_tolerance_mps2: 0.0001,
+            rate_derivative_tau_s: 0.05,
+            limit_prediction: LimitPrediction::AppendixA,
+            tilt_rate_limit_radps: Some(0.05235987755982989),
+            input_filter_tau_s: 0.02,
+            high_pass_x: TranslationalHighPass {
+                gain: 0.5535220618739114,
+                xi: 1.101140687298346,
+                omega_n_radps: 0.8602466786665848,
+            },
+            high_pass_y: TranslationalHighPass {
+                gain: 0.9596093582155656,
+                xi: 0.8857243099298181,
+                omega_n_radps: 0.2912439678881635,
+            },
+        }
     }
 
     /// Checks that do not depend on the step: every value finite; gains, frequencies, damping

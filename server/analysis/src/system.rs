@@ -62,7 +62,7 @@ impl EngineSystem {
 
     /// The engine a configuration describes (what `motiond run` builds: geometry, washout,
     /// centroid offsets, rate, safety settings). The default configuration gives the
-    /// default preset (`motiond-1`) on the Langley base at 500 Hz with zero offsets.
+    /// default preset (`motiond-2`) on the Langley base at 500 Hz with zero offsets.
     pub fn from_config(config: &Config) -> Result<EngineSystem, OmctError> {
         EngineSystem::new(EngineParams::from_config(config)?)
     }
@@ -110,7 +110,7 @@ impl EngineSystem {
             });
         };
         let f = out.flags;
-        // The tilt-rate limit (a departure, `motiond-1`) clamps the two tilt-coordination
+        // The tilt-rate limit (a departure, `motiond-1` and `motiond-2`) clamps the two tilt-coordination
         // rates without a flag: at the limit is limited.
         let tilt_limited = self.tilt_rate_limit_radps.is_some_and(|l| {
             out.tilt_rates_radps[..2]

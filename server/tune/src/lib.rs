@@ -63,7 +63,7 @@ pub struct Args {
     /// A hold-out flight: reported before and after, never used by the search.
     #[arg(long = "holdout", value_name = "CSV")]
     pub holdouts: Vec<PathBuf>,
-    /// Starting parameters: a preset (`table-v`, `default`, `motiond-1`) or a parameter file
+    /// Starting parameters: a preset (`table-v`, `default` = `motiond-2`, `motiond-1`) or a parameter file
     /// (`replay --params` format). Default: the --config file's [washout], else `default`.
     #[arg(long, value_name = "PRESET|FILE")]
     pub from: Option<String>,
@@ -318,7 +318,9 @@ fn resolve_start(
                 let (params, offsets) =
                     load_params(Path::new(from)).map_err(|e| TuneError::From {
                         from: from.clone(),
-                        message: format!("{e} (a preset is one of table-v, default, motiond-1)"),
+                        message: format!(
+                            "{e} (a preset is one of table-v, motiond-1, motiond-2, default)"
+                        ),
                     })?;
                 if args.config.is_none() {
                     base.engine.offsets = offsets;

@@ -143,7 +143,7 @@ fn a_run_is_deterministic_across_job_counts_and_its_toml_loads_back() {
         "# hold-out flights: ",
         "aileron.csv",
         "rudder.csv",
-        "[washout]\npreset = \"motiond-1\"\n",
+        "[washout]\npreset = \"motiond-2\"\n",
         "before",
         "after",
     ] {

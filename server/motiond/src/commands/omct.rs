@@ -14,7 +14,7 @@ use motiond_core::washout::Preset;
 pub struct Args {
     #[command(flatten)]
     omct: motiond_analysis::Args,
-    /// Replace the configuration's washout parameters by this preset (table-v, motiond-1).
+    /// Replace the configuration's washout parameters by this preset (table-v, motiond-1, motiond-2).
     #[arg(long)]
     preset: Option<String>,
 }
