@@ -24,8 +24,8 @@ use std::sync::{Arc, RwLock};
 use std::time::{Duration, Instant};
 
 use common::{
-    config_text, flight, fly, packet, reply, udp_drops, Daemon, DriverTap, HostSender, Ports,
-    Settings, BIN,
+    closed_within, config_text, flight, fly, packet, reply, udp_drops, Daemon, DriverTap,
+    HostSender, Ports, Settings, BIN,
 };
 use serde_json::Value;
 
@@ -442,27 +442,6 @@ fn read_reply(r: &mut BufReader<TcpStream>) -> Result<Value, Value> {
     r.read_until(b'\n', &mut line)
         .map_err(|e| Value::from(e.to_string()))?;
     reply(&line)
-}
-
-/// Read until EOF (or an error: a reset); `true` if the server closed within `timeout`.
-fn closed_within(s: &mut TcpStream, timeout: Duration) -> bool {
-    s.set_read_timeout(Some(Duration::from_millis(200)))
-        .unwrap();
-    let t0 = Instant::now();
-    let mut buf = vec![0u8; 1 << 16];
-    while t0.elapsed() < timeout {
-        match s.read(&mut buf) {
-            Ok(0) => return true,
-            Ok(_) => {}
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) => {}
-            Err(_) => return true,
-        }
-    }
-    false
 }
 
 #[test]

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::{flight, fly, reply, temp_dir, Daemon, Settings, BIN};
+use common::{closed_within, flight, fly, reply, temp_dir, Daemon, Settings, BIN};
 use serde_json::Value;
 
 fn u(v: &Value) -> u64 {
@@ -38,27 +38,6 @@ fn tcp(d: &Daemon) -> TcpStream {
     s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
     s.set_write_timeout(Some(Duration::from_secs(5))).unwrap();
     s
-}
-
-/// Read until EOF or a reset; `true` if the server closed within `timeout`.
-fn closed_within(s: &mut TcpStream, timeout: Duration) -> bool {
-    s.set_read_timeout(Some(Duration::from_millis(100)))
-        .unwrap();
-    let t0 = Instant::now();
-    let mut buf = [0u8; 4096];
-    while t0.elapsed() < timeout {
-        match s.read(&mut buf) {
-            Ok(0) => return true,
-            Ok(_) => {}
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) => {}
-            Err(_) => return true,
-        }
-    }
-    false
 }
 
 /// One request line on `s`; the reply.

@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use config::{Environment, File, FileFormat};
 
 use crate::error::ConfigError;
+use motiond_core::cueing::Algorithm;
 use motiond_core::washout::Preset;
 
 use crate::schema::Config;
@@ -26,6 +27,7 @@ pub const ENV_SEPARATOR: &str = "__";
 /// The sections of the file (top-level keys), in schema order.
 pub const SECTIONS: &[&str] = &[
     "geometry",
+    "cueing",
     "washout",
     "centroid",
     "pipeline",
@@ -41,6 +43,7 @@ pub const SECTIONS: &[&str] = &[
 
 /// Keys whose environment value is taken verbatim, never parsed as a number or a boolean.
 pub const STRING_KEYS: &[&str] = &[
+    "cueing.algorithm",
     "washout.preset",
     "control.token",
     "log.filter",
@@ -122,26 +125,40 @@ fn motiond_vars(env: &HashMap<String, String>) -> Vec<(String, String)> {
     vars
 }
 
+/// The value of the name-valued key `section.key` from `MOTIOND_<SECTION>__<KEY>` (which
+/// wins) or the file, with where it came from.
+fn named_key(
+    file: Option<&toml::Table>,
+    env: &HashMap<String, String>,
+    section: &str,
+    key: &str,
+) -> Option<(String, String)> {
+    let dotted = format!("{section}.{key}");
+    let from_env = motiond_vars(env)
+        .into_iter()
+        .find(|(k, _)| *k == dotted)
+        .map(|(_, v)| {
+            let var = format!(
+                "{ENV_PREFIX}_{}{ENV_SEPARATOR}{}",
+                section.to_uppercase(),
+                key.to_uppercase()
+            );
+            (v, format!("environment variable {var}"))
+        });
+    let from_file = file
+        .and_then(|t| t.get(section))
+        .and_then(|w| w.get(key))
+        .map(|v| (v.as_str().unwrap_or_default().to_owned(), "file".to_owned()));
+    from_env.or(from_file)
+}
+
 /// The washout preset named by the file's `[washout] preset` or `MOTIOND_WASHOUT__PRESET`
 /// (the environment wins), else the default one.
 fn washout_preset(
     file: Option<&toml::Table>,
     env: &HashMap<String, String>,
 ) -> Result<Preset, ConfigError> {
-    let from_env = motiond_vars(env)
-        .into_iter()
-        .find(|(k, _)| k == "washout.preset")
-        .map(|(_, v)| {
-            (
-                v,
-                format!("environment variable {ENV_PREFIX}_WASHOUT__PRESET"),
-            )
-        });
-    let from_file = file
-        .and_then(|t| t.get("washout"))
-        .and_then(|w| w.get("preset"))
-        .map(|v| (v.as_str().unwrap_or_default().to_owned(), "file".to_owned()));
-    match from_env.or(from_file) {
+    match named_key(file, env, "washout", "preset") {
         None => Ok(Preset::default()),
         Some((name, origin)) => Preset::from_name(&name).ok_or_else(|| ConfigError::Load {
             message: format!(
@@ -149,6 +166,24 @@ fn washout_preset(
                 Preset::ALL.map(|p| p.name()).join(", ")
             ),
         }),
+    }
+}
+
+/// `[cueing] algorithm` (or `MOTIOND_CUEING__ALGORITHM`) checked by name, so that a misspelt
+/// algorithm is reported with the key and the known names.
+fn check_algorithm(
+    file: Option<&toml::Table>,
+    env: &HashMap<String, String>,
+) -> Result<(), ConfigError> {
+    match named_key(file, env, "cueing", "algorithm") {
+        Some((name, origin)) if Algorithm::from_name(&name).is_none() => Err(ConfigError::Load {
+            message: format!(
+                "cueing.algorithm ({origin}): unknown cueing algorithm `{name}` (expected one \
+                 of {})",
+                Algorithm::names()
+            ),
+        }),
+        _ => Ok(()),
     }
 }
 
@@ -165,6 +200,7 @@ fn merge(file: Option<(&str, &str)>, env: &HashMap<String, String>) -> Result<Co
     // The preset gives the washout's defaults; the file's and the environment's keys
     // override them one by one.
     let preset = washout_preset(table.as_ref(), env)?;
+    check_algorithm(table.as_ref(), env)?;
     let base = Config {
         washout: preset.params(),
         ..Config::default()

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use motiond_core::centroid::CentroidOffsets;
+use motiond_core::cueing::Algorithm;
 use motiond_core::washout::WashoutParams;
 use serde::{Deserialize, Serialize};
 
@@ -47,7 +48,10 @@ fn addr(s: &str) -> SocketAddr {
 pub struct Config {
     /// `[geometry]`: the base's joints, stroke and neutral point.
     pub geometry: GeometrySection,
-    /// `[washout]`: the coordinated washout parameters (seed Table V defaults), embedded whole.
+    /// `[cueing]`: which cueing algorithm runs.
+    pub cueing: CueingSection,
+    /// `[washout]`: the coordinated washout parameters (seed Table V defaults), embedded whole:
+    /// the Langley washout's (`cueing.algorithm = "langley"`).
     pub washout: WashoutParams,
     /// `[centroid]`: lever arms of the centroid transformation (seed Appendix B), embedded
     /// whole.
@@ -78,6 +82,7 @@ impl Default for Config {
     fn default() -> Config {
         Config {
             geometry: GeometrySection::default(),
+            cueing: CueingSection::default(),
             washout: WashoutParams::default(),
             centroid: CentroidOffsets::default(),
             pipeline: PipelineSection::default(),
@@ -112,6 +117,15 @@ impl Config {
 
 /// What [`Config::redacted`] puts in place of a secret.
 pub const REDACTED: &str = "<redacted>";
+
+/// `[cueing]`: the cueing (washout) algorithm, by name; its parameters are its own section
+/// (`[washout]` for `"langley"`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CueingSection {
+    /// `"langley"` (the default): the seed's coordinated washout.
+    pub algorithm: Algorithm,
+}
 
 /// Where the base geometry comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -257,3 +257,46 @@ fn redaction_hides_the_token_only() {
     assert!(!r.to_toml().unwrap().contains("s3cret"));
     assert_eq!(Config::default().redacted(), Config::default());
 }
+
+#[test]
+fn the_cueing_algorithm_is_chosen_by_name_and_a_wrong_name_names_the_key() {
+    use motiond_core::cueing::Algorithm;
+    assert_eq!(Config::default().cueing.algorithm, Algorithm::Langley);
+    let c = load_from_str(
+        "[cueing]\nalgorithm = \"langley\"\n",
+        "test.toml",
+        &no_env(),
+    )
+    .unwrap();
+    assert_eq!(c.cueing.algorithm, Algorithm::Langley);
+    let c = load_from_str(
+        "",
+        "test.toml",
+        &env(&[("MOTIOND_CUEING__ALGORITHM", "langley")]),
+    )
+    .unwrap();
+    assert_eq!(c.cueing.algorithm, Algorithm::Langley);
+
+    let e = load_err("[cueing]\nalgorithm = \"optimal\"\n", &no_env());
+    for needle in [
+        "cueing.algorithm",
+        "(file)",
+        "`optimal`",
+        "expected one of langley",
+    ] {
+        assert!(e.contains(needle), "{needle:?} not in {e:?}");
+    }
+    let e = load_err("", &env(&[("MOTIOND_CUEING__ALGORITHM", "mpc")]));
+    for needle in ["cueing.algorithm", "MOTIOND_CUEING__ALGORITHM", "`mpc`"] {
+        assert!(e.contains(needle), "{needle:?} not in {e:?}");
+    }
+    // A misspelt key of the section is an error too.
+    let e = load_err("[cueing]\nalgorythm = \"langley\"\n", &no_env());
+    assert!(e.contains("algorythm"), "{e}");
+    // The printed configuration carries the choice and loads back.
+    let printed = Config::default().to_toml().unwrap();
+    assert!(
+        printed.contains("[cueing]\nalgorithm = \"langley\"\n"),
+        "{printed}"
+    );
+}

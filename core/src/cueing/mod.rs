@@ -26,15 +26,19 @@
 //! - [`Cueing::set_params`] validates first and changes nothing on an error.
 //!
 //! # Adding a cueing algorithm
-//! Write one module (here, e.g. `cueing/optimal.rs`, or in any crate): its parameters (a
-//! `Copy` type with a validation returning a `thiserror` error), its output (a `Copy` type
-//! holding whatever diagnostics it has, implementing [`CueOutput`]) and `impl Cueing`. Then
-//! build the engine on it, `motiond_engine::Engine::with_cueing(params, algorithm)`: the
-//! supervisor, the limiter, the fade and the monitoring are the same. A test-only second
-//! algorithm, flown through engage, flight and park by the real engine, is in
+//! Write one module (here, e.g. `cueing/optimal.rs`): its parameters (a `Copy` type with a
+//! validation returning a `thiserror` error), its output (a `Copy` type holding whatever
+//! diagnostics it has, implementing [`CueOutput`]) and `impl Cueing`. Then register it: one
+//! variant in [`select`] (the configuration name in [`Algorithm`], the implementation in
+//! [`select::Implementation`], its parameters and output) and its configuration section.
+//! The daemon, the fixed-rate thread, replay, the demo and the tools build the algorithm
+//! there ([`Selected::new`], chosen by `[cueing] algorithm`); the supervisor, the limiter,
+//! the fade and the monitoring are the same. A test-only second algorithm, flown through
+//! engage, flight and park by the real engine (`Engine::with_cueing`), is in
 //! `server/engine/src/cueing/tilt_only.rs`.
 
 pub mod langley;
+pub mod select;
 
 use std::fmt::Debug;
 
@@ -45,6 +49,7 @@ use crate::monitor::FeltCue;
 use crate::pose::Pose;
 
 pub use langley::LangleyWashout;
+pub use select::{Algorithm, Selected, SelectedOutput, SelectedParams, SelectedParamsError, Setup};
 
 /// What every cueing algorithm reports about one step (its own flags may say more).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

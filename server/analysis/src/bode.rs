@@ -2,27 +2,21 @@
 //! against frequency on a log axis), PNG and SVG, with plotters.
 //!
 //! The text is drawn with the bundled DejaVu Sans (`server/tools/assets/`, Bitstream Vera
-//! licence) registered with plotters' `ab_glyph` renderer, as `server/src/plot` does, so the
-//! PNGs render on a machine without system fonts. The phase is drawn as reported, in
+//! licence) registered with plotters' `ab_glyph` renderer by `motiond_tools::plot`, whose PNG
+//! and SVG writer this uses too, so the PNGs render on a machine without system fonts. The phase is drawn as reported, in
 //! (−180°, 180°], on a fixed ±180° axis: twelve points a factor 1.58 apart do not sample a
 //! resonance like Table V's (ξ = 0.028) finely enough to unwrap it unambiguously, so two
 //! neighbouring points more than 180° apart are not joined by a line.
 
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
+use motiond_tools::plot::{write_png_and_svg, Drawing, FAMILY};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::OmctError;
 use crate::omct::Test;
 use crate::report::Report;
-
-/// The bundled font (DejaVu Sans).
-static FONT: &[u8] = include_bytes!("../../tools/assets/DejaVuSans.ttf");
-
-/// Font family name the plots ask for.
-const FAMILY: &str = "sans-serif";
 
 /// Size of one figure, pixels.
 const SIZE: (u32, u32) = (900, 700);
@@ -32,21 +26,6 @@ const MIN_DB: f64 = -80.0;
 
 const LINE: RGBColor = RGBColor(0x1f, 0x77, 0xb4);
 const FLAGGED: RGBColor = RGBColor(0xd6, 0x27, 0x28);
-
-fn register_font() -> Result<(), OmctError> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok()
-            && plotters::style::register_font(FAMILY, FontStyle::Bold, FONT).is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err(OmctError::Plot(
-            "the bundled font could not be loaded".into(),
-        ))
-    }
-}
 
 fn draw_error<E: std::fmt::Display>(e: E) -> OmctError {
     OmctError::Plot(e.to_string())
@@ -63,29 +42,29 @@ fn series(report: &Report, test: Test) -> Vec<(f64, f64, f64, bool)> {
         .collect()
 }
 
+/// One test's Bode plot.
+struct Bode<'a> {
+    report: &'a Report,
+    test: Test,
+}
+
+impl Drawing for Bode<'_> {
+    type Error = OmctError;
+
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), OmctError>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.report, self.test)
+    }
+}
+
 /// Write `DIR/bode_<test>.png` and `.svg` for every test; returns the paths written.
 pub fn write_all(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, OmctError> {
-    register_font()?;
-    std::fs::create_dir_all(dir).map_err(|source| OmctError::Io {
-        path: dir.display().to_string(),
-        source,
-    })?;
     let mut written = Vec::with_capacity(2 * Test::ALL.len());
     for test in Test::ALL {
-        let png = dir.join(format!("bode_{}.png", test.name()));
-        let svg = dir.join(format!("bode_{}.svg", test.name()));
-        {
-            let root = BitMapBackend::new(&png, SIZE).into_drawing_area();
-            draw(&root, report, test)?;
-            root.present().map_err(draw_error)?;
-        }
-        {
-            let root = SVGBackend::new(&svg, SIZE).into_drawing_area();
-            draw(&root, report, test)?;
-            root.present().map_err(draw_error)?;
-        }
-        written.push(png);
-        written.push(svg);
+        let stem = format!("bode_{}", test.name());
+        written.extend(write_png_and_svg(&Bode { report, test }, dir, &stem, SIZE)?);
     }
     Ok(written)
 }

@@ -59,3 +59,12 @@ pub enum OmctError {
     #[error("an OMCT worker thread panicked")]
     WorkerPanicked,
 }
+
+impl From<motiond_tools::plot::PlotError> for OmctError {
+    fn from(e: motiond_tools::plot::PlotError) -> OmctError {
+        match e {
+            motiond_tools::plot::PlotError::Io { path, source } => OmctError::Io { path, source },
+            other => OmctError::Plot(other.to_string()),
+        }
+    }
+}

@@ -55,9 +55,10 @@ pub fn run(config: Config) -> anyhow::Result<ExitCode> {
     }
     let preset = config.washout.preset;
     tracing::info!(
+        algorithm = config.cueing.algorithm.name(),
         preset = preset.name(),
         version = preset.version(),
-        "washout preset (keys set in the configuration override it)"
+        "cueing algorithm and washout preset (keys set in the configuration override it)"
     );
     let params = EngineParams::from_config(&config).context("configuration")?;
     warn_if_ramps_exceed_limits(&params);

@@ -16,8 +16,8 @@
 //! 5. [`Engine::feel`]: the pose of the command sent and the cue it gives the pilot.
 //!
 //! The washout is any [`Cueing`] algorithm (`Engine<C>`, static dispatch: the tick is
-//! monomorphised, nothing is boxed); [`Engine::new`] builds the default one, the Langley
-//! washout ([`crate::cueing`] is the selection), [`Engine::with_cueing`] any other.
+//! monomorphised, nothing is boxed); [`Engine::new`] builds the one the settings select
+//! (`[cueing] algorithm`, [`crate::cueing`]), [`Engine::with_cueing`] any other.
 //!
 //! Lengths and felt cue once per tick: when the target is the washout's pose, its lengths
 //! are the washout's; when the limiter passes the target's lengths, the commanded pose is
@@ -25,7 +25,7 @@
 //! two ticks before were the washout's (otherwise the cue of the target, differenced). Only
 //! a command the limiter changed is solved back to a pose (Newton–Raphson).
 
-use motiond_core::cueing::{CueOutput, Cueing, LangleyWashout};
+use motiond_core::cueing::{CueOutput, Cueing, Selected};
 use motiond_core::kinematics::{self, InverseTracker, NewtonOptions};
 use motiond_core::monitor::{FeltCue, PoseMonitor};
 use motiond_core::{AircraftState, Pose, G};
@@ -116,10 +116,10 @@ struct Monitored {
     non_finite: Option<NonFiniteSource>,
 }
 
-/// The engine's per-tick state, over the cueing algorithm `C` (the Langley washout unless
-/// built with [`Engine::with_cueing`]).
+/// The engine's per-tick state, over the cueing algorithm `C` (the configuration's choice,
+/// [`Selected`], unless built with [`Engine::with_cueing`]).
 #[derive(Clone)]
-pub struct Engine<C = LangleyWashout> {
+pub struct Engine<C = Selected> {
     params: EngineParams,
     dt_ns: u64,
     cueing: C,
@@ -190,9 +190,9 @@ struct ParamsBlend {
     start_tick: u64,
 }
 
-impl Engine<LangleyWashout> {
-    /// An engine at rest on the park pose, running the default cueing algorithm (the Langley
-    /// washout of `params.washout`, see [`crate::cueing`]).
+impl Engine<Selected> {
+    /// An engine at rest on the park pose, running the cueing algorithm of `params.cueing`
+    /// (the Langley washout of `params.washout` by default, see [`crate::cueing`]).
     pub fn new(params: EngineParams) -> Result<Engine, EngineError> {
         let cueing = crate::cueing::from_params(&params)?;
         Engine::with_cueing(params, cueing)
@@ -918,7 +918,7 @@ pub(crate) mod tests {
     }
 
     /// Drives an engine with an ideal driver (feedback = last command) and a host at 60 Hz.
-    pub(crate) struct Rig<C = LangleyWashout> {
+    pub(crate) struct Rig<C = Selected> {
         pub(crate) engine: Engine<C>,
         tick: u64,
         fb_count: u64,
@@ -1390,7 +1390,7 @@ pub(crate) mod tests {
             rig.engine
                 .handle(ControlMsg {
                     id: 7,
-                    request: ControlRequest::SetParams(WashoutParams::table_v()),
+                    request: ControlRequest::SetParams(WashoutParams::table_v().into()),
                 })
                 .result
         };

@@ -6,8 +6,8 @@
 //! - [`engine`]: [`Engine::tick`], one method per phase (monitoring, fault checks, cue,
 //!   command, felt cue);
 //! - [`params`]: its settings, taken whole from the configuration's sections;
-//! - [`cueing`]: the selection of the cueing algorithm (core's [`Cueing`] seam; the engine is
-//!   generic over it, the Langley washout by default);
+//! - [`cueing`]: the cueing algorithm the configuration selects (core's [`Cueing`] seam;
+//!   the engine is generic over it, [`Selected`] by default);
 //! - [`supervisor`]: the state machine that decides where the base should be;
 //! - [`fade`]: the cue fade of the host-loss watchdog;
 //! - [`host_events`]: a paused host, a reset or a teleport, a replay restart: detected and
@@ -32,7 +32,10 @@ pub mod params;
 pub mod seed;
 pub mod supervisor;
 
-pub use cueing::{CueOutput, Cueing, DefaultCueing, LangleyWashout};
+pub use cueing::{
+    Algorithm, CueOutput, Cueing, DefaultCueing, LangleyWashout, Selected, SelectedOutput,
+    SelectedParams,
+};
 pub use engine::{Engine, TickInput, TickOutput, TickProbe, PASSED_TOLERANCE_M};
 pub use fade::CueFade;
 pub use host_events::{HostEvent, HostEventCounts, HostEventParams, HostEvents, JumpKind};

@@ -10,7 +10,7 @@
 //! | pipeline → status | latest-value slot | [`Snapshot`] |
 //! | pipeline → recorder | bounded `sync_channel`, `try_send` (full → counted) | [`RecordRow`] |
 
-use motiond_core::washout::WashoutParams;
+use motiond_core::cueing::SelectedParams;
 use motiond_core::{AircraftState, Pose};
 
 use crate::host_events::{HostEvent, HostEventCounts};
@@ -50,13 +50,13 @@ pub struct FeedbackInput {
 }
 
 /// What the control server asks of the pipeline; `P` is the cueing algorithm's parameters
-/// ([`motiond_core::cueing::Cueing::Params`], the Langley washout's by default).
+/// ([`motiond_core::cueing::Cueing::Params`], the configured algorithm's by default).
 ///
 /// The parameters travel by value (about 600 bytes through a 32-slot queue): boxing them
 /// would make the pipeline thread free heap memory.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ControlRequest<P = WashoutParams> {
+pub enum ControlRequest<P = SelectedParams> {
     /// A state-machine command.
     Command(Command),
     /// New washout parameters (accepted only while parked or in hold).
@@ -67,7 +67,7 @@ pub enum ControlRequest<P = WashoutParams> {
 
 /// A request with the id its acknowledgement carries.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControlMsg<P = WashoutParams> {
+pub struct ControlMsg<P = SelectedParams> {
     pub id: u64,
     pub request: ControlRequest<P>,
 }
@@ -123,9 +123,9 @@ pub struct DriverCommand {
 }
 
 /// Everything status reports, published by the pipeline every tick; `P` is the cueing
-/// algorithm's parameters (the Langley washout's by default).
+/// algorithm's parameters (the configured algorithm's by default).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Snapshot<P = WashoutParams> {
+pub struct Snapshot<P = SelectedParams> {
     /// Last tick computed.
     pub tick: u64,
     /// Fixed rate, Hz.

@@ -4,6 +4,7 @@
 
 use motiond_config::{Config, ConfigError, HostWatchdogSection, SafetySection};
 use motiond_core::centroid::CentroidOffsets;
+use motiond_core::cueing::{Algorithm, SelectedParamsError};
 use motiond_core::kinematics;
 use motiond_core::washout::{ParamsError, WashoutParams};
 use motiond_core::{Geometry, Pose};
@@ -20,6 +21,9 @@ pub struct EngineParams {
     /// `pipeline.rate_hz`, Hz.
     pub rate_hz: f64,
     pub geometry: Geometry,
+    /// `[cueing] algorithm`: the cueing algorithm the engine runs.
+    pub cueing: Algorithm,
+    /// `[washout]`: the Langley washout's parameters.
     pub washout: WashoutParams,
     /// Lever arms of the centroid transformation (`[centroid]`).
     pub offsets: CentroidOffsets,
@@ -39,6 +43,7 @@ impl EngineParams {
         Ok(EngineParams {
             rate_hz: f64::from(c.pipeline.rate_hz),
             geometry: c.geometry()?,
+            cueing: c.cueing.algorithm,
             washout: c.washout,
             offsets: c.centroid,
             safety: c.safety.clone(),
@@ -55,6 +60,7 @@ impl EngineParams {
         EngineParams {
             rate_hz: 500.0,
             geometry: Geometry::langley_default(),
+            cueing: Algorithm::Langley,
             washout: WashoutParams::table_v(),
             offsets: CentroidOffsets::default(),
             safety: SafetySection {
@@ -158,6 +164,18 @@ pub enum EngineError {
     /// another base than the engine's settings.
     #[error("the cueing algorithm's {0} is not the engine's")]
     CueingMismatch(&'static str),
+    /// The selected cueing algorithm refused its parameters (another than the washout).
+    #[error("cueing: {0}")]
+    Cueing(SelectedParamsError),
+}
+
+impl From<SelectedParamsError> for EngineError {
+    fn from(e: SelectedParamsError) -> EngineError {
+        match e {
+            SelectedParamsError::Langley(e) => EngineError::Washout(e),
+            other => EngineError::Cueing(other),
+        }
+    }
 }
 
 /// The park pose with every leg at `lo` (the lowest allowed command): straight below

@@ -10,7 +10,7 @@
 //! simulated time as the host's clock; the base's answer to a command arrives just before
 //! the next tick (a driver faster than the engine).
 
-use motiond_core::cueing::{Cueing, LangleyWashout};
+use motiond_core::cueing::{Cueing, Selected};
 use motiond_core::servo::{ServoError, ServoParams};
 use motiond_core::{AircraftState, Geometry};
 use motiond_engine::{
@@ -85,7 +85,7 @@ impl SimulatedBase for ServoBase {
 /// The engine (over any cueing algorithm `C`, the Langley washout by default) and a base,
 /// ticked in simulated time.
 #[derive(Clone)]
-pub struct Rig<B: SimulatedBase, C = LangleyWashout> {
+pub struct Rig<B: SimulatedBase, C = Selected> {
     engine: Engine<C>,
     base: B,
     tick: u64,

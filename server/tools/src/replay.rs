@@ -31,6 +31,7 @@ use std::sync::mpsc::{self, TrySendError};
 use anyhow::Context;
 use motiond_config::Config;
 use motiond_core::centroid::CentroidOffsets;
+use motiond_core::cueing::SelectedOutput;
 use motiond_core::limits::StandardLimits;
 use motiond_core::pipeline::PipelineOutput;
 use motiond_core::washout::WashoutParams;
@@ -121,7 +122,7 @@ impl Replayer {
     /// New washout parameters through the engine's `set-params` path (parked or in hold).
     pub fn set_washout(&mut self, params: WashoutParams) -> Result<(), ReplayError> {
         self.rig
-            .set_params(params)
+            .set_params(params.into())
             .map_err(|e| ReplayError::Params(e.to_string()))
     }
 
@@ -177,7 +178,9 @@ impl Replayer {
         let mut washout = None;
         let tick = self
             .rig
-            .tick_probed(Some(state), &mut |o: &PipelineOutput| washout = Some(*o));
+            .tick_probed(Some(state), &mut |o: &SelectedOutput| {
+                washout = Some(o.record())
+            });
         let lengths = tick.command.lengths_m;
         match washout {
             Some(o) => Ok((Some(o), lengths)),

@@ -25,6 +25,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use cmaes::{CMAESOptions, DVector};
+use motiond_core::cueing::Algorithm;
 use motiond_core::washout::{Preset, WashoutParams};
 use motiond_tools::flight::fidelity::Summary;
 use motiond_tools::flight::params::load_params;
@@ -299,6 +300,14 @@ fn load_base(config: Option<&Path>) -> Result<(Base, Option<WashoutParams>), Tun
     let c = motiond_config::load_with_env(Some(path), &Default::default())
         .map_err(|e| cfg(e.to_string()))?;
     c.validate().map_err(|e| cfg(e.to_string()))?;
+    // The search space is the Langley washout's parameters.
+    if c.cueing.algorithm != Algorithm::Langley {
+        return Err(cfg(format!(
+            "cueing.algorithm = \"{}\": motiond tune searches the parameters of the \
+             \"langley\" algorithm only",
+            c.cueing.algorithm
+        )));
+    }
     let base = Base::from_config(&c).map_err(|e| cfg(e.to_string()))?;
     Ok((base, Some(c.washout)))
 }

@@ -155,7 +155,9 @@ pub fn command_line(args: &Args) -> String {
     c
 }
 
-/// The TOML file: comments, then `[washout]` with `preset` and every key.
+/// The TOML file: comments, then `[washout]` with `preset` and every key. A function of the
+/// inputs, the seed and the job count only (no wall time: the same command writes the same
+/// bytes; the time is on stdout and in `--json`).
 pub fn toml_document(p: &Problem, t: &Tuned, args: &Args) -> Result<String, toml::ser::Error> {
     let mut s = String::new();
     let _ = writeln!(
@@ -179,7 +181,7 @@ pub fn toml_document(p: &Problem, t: &Tuned, args: &Args) -> Result<String, toml
     let _ = writeln!(
         s,
         "# J: {:.4} at the start, {:.4} tuned; {} evaluations ({} rejected), {} generations, \
-         seed {}, {} jobs, {:.1} s{}",
+         seed {}, {} jobs{}",
         t.objective_before,
         t.objective_after,
         t.evaluations,
@@ -187,7 +189,6 @@ pub fn toml_document(p: &Problem, t: &Tuned, args: &Args) -> Result<String, toml
         t.generations,
         t.seed,
         t.jobs,
-        t.wall_s,
         if t.interrupted {
             " (interrupted: the best so far)"
         } else {

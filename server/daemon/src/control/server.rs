@@ -17,7 +17,6 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use motiond_config::ControlSection;
-use motiond_core::washout::WashoutParams;
 use motiond_protocol::control::{
     parse_request, to_line, token_matches, Command, ErrorCode, Event, EventKind, HelloResult,
     IntensityResult, ParamsResult, ResetStatsResult, Response, StateResult, SubscribeResult,
@@ -533,7 +532,8 @@ async fn set_params(
 ) -> Response {
     let mut value = serde_json::to_value(snap.params).unwrap_or(Value::Null);
     merge(&mut value, params);
-    let new: WashoutParams = match serde_json::from_value(value) {
+    // The running algorithm's parameters (it is chosen at start, by `[cueing] algorithm`).
+    let new = match snap.params.same_algorithm_from(value) {
         Ok(p) => p,
         Err(e) => return Response::error(id, ErrorCode::InvalidParams, e.to_string()),
     };

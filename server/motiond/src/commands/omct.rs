@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use motiond_analysis::run::write_outputs;
 use motiond_analysis::system::EngineSystem;
+use motiond_core::cueing::Algorithm;
 use motiond_core::washout::Preset;
 
 /// Arguments of `motiond omct`.
@@ -35,6 +36,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut report = motiond_analysis::run(&omct, |config: &motiond_config::Config| {
         let mut c = config.clone();
         if let Some(p) = preset {
+            // A preset is the Langley washout's parameters.
+            if c.cueing.algorithm != Algorithm::Langley {
+                return Err(motiond_analysis::OmctError::System(Box::from(format!(
+                    "--preset {}: cueing.algorithm is \"{}\", and presets are the \
+                     \"langley\" algorithm's parameters",
+                    p.name(),
+                    c.cueing.algorithm
+                ))));
+            }
             c.washout = p.params();
         }
         EngineSystem::from_config(&c)

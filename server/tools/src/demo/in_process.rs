@@ -12,6 +12,7 @@
 use std::time::{Duration, Instant};
 
 use hdrhistogram::Histogram;
+use motiond_core::cueing::SelectedOutput;
 use motiond_core::pipeline::PipelineOutput;
 use motiond_core::servo::ServoParams;
 use motiond_core::AircraftState;
@@ -230,8 +231,8 @@ impl Loop<'_> {
         let mut washout: Option<PipelineOutput> = None;
         let out = self
             .rig
-            .tick_probed(host.map(|h| h.0), &mut |o: &PipelineOutput| {
-                washout = Some(*o)
+            .tick_probed(host.map(|h| h.0), &mut |o: &SelectedOutput| {
+                washout = Some(o.record())
             });
         let _ = self
             .tick_ns

@@ -25,8 +25,8 @@ pub use table::Table;
 /// The bundled font (DejaVu Sans).
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
-/// Font family name the plots ask for.
-const FAMILY: &str = "sans-serif";
+/// Font family name the plots ask for (the bundled font, once [`register_font`] ran).
+pub const FAMILY: &str = "sans-serif";
 
 /// Why a plot could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -124,31 +124,64 @@ pub fn register_font() -> Result<(), PlotError> {
     }
 }
 
-/// Write `figure` as `DIR/<stem>.png` and `DIR/<stem>.svg`; returns the paths written.
-pub fn write(figure: &Figure, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+/// Something drawn the same way on either backend (a figure, a Bode plot).
+pub trait Drawing {
+    /// The drawing's error; a [`PlotError`] of the writing converts into it.
+    type Error: From<PlotError>;
+
+    /// Draw on `root`.
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), Self::Error>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Write `drawing` as `DIR/<stem>.png` and `DIR/<stem>.svg` at `size` pixels (the bundled
+/// font registered, `dir` created); returns the two paths.
+pub fn write_png_and_svg<D: Drawing>(
+    drawing: &D,
+    dir: &Path,
+    stem: &str,
+    size: (u32, u32),
+) -> Result<[PathBuf; 2], D::Error> {
     register_font()?;
     std::fs::create_dir_all(dir).map_err(|source| PlotError::Io {
         path: dir.display().to_string(),
         source,
     })?;
+    let png = dir.join(format!("{stem}.png"));
+    let svg = dir.join(format!("{stem}.svg"));
+    {
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        drawing.draw_on(&root)?;
+        root.present().map_err(draw_error)?;
+    }
+    {
+        let root = SVGBackend::new(&svg, size).into_drawing_area();
+        drawing.draw_on(&root)?;
+        root.present().map_err(draw_error)?;
+    }
+    Ok([png, svg])
+}
+
+impl Drawing for Figure {
+    type Error = PlotError;
+
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self)
+    }
+}
+
+/// Write `figure` as `DIR/<stem>.png` and `DIR/<stem>.svg`; returns the paths written.
+pub fn write(figure: &Figure, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let size = if figure.grid == (1, 1) {
         (1200, 640)
     } else {
         (600 * figure.grid.1 as u32, 40 + 330 * figure.grid.0 as u32)
     };
-    let png = dir.join(format!("{}.png", figure.stem));
-    let svg = dir.join(format!("{}.svg", figure.stem));
-    {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
-        draw(&root, figure)?;
-        root.present().map_err(draw_error)?;
-    }
-    {
-        let root = SVGBackend::new(&svg, size).into_drawing_area();
-        draw(&root, figure)?;
-        root.present().map_err(draw_error)?;
-    }
-    Ok(vec![png, svg])
+    Ok(write_png_and_svg(figure, dir, &figure.stem, size)?.to_vec())
 }
 
 fn draw_error<E: std::fmt::Display>(e: E) -> PlotError {
