@@ -3,7 +3,8 @@
 //! the problem and writes nothing; a short run writes a TOML that `replay --params` accepts,
 //! commented with the objective and the preset it started from, byte-identical when run
 //! twice with the same seed and job count; SIGINT writes the best so far and exits 130;
-//! `omct --json` gives 120 finite points.
+//! `omct --json` gives 120 finite points (in a debug build too: `motiond omct`'s arguments
+//! once tripped clap's debug assertions).
 //!
 //! Every run is a few evaluations on a few seconds of flight; nothing asserts a duration
 //! (a loaded 2-core machine only makes them slower).
@@ -14,14 +15,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{temp_dir, BIN};
+use common::{flight_slice as slice, temp_dir, BIN};
 use serde_json::Value;
-
-const FLIGHT: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../data/jsbsim-737-doublets.csv"
-);
-const HEADER: &str = "t_s,fx_pilot_mps2,fy_pilot_mps2,fz_pilot_mps2,p_rad_s,q_rad_s,r_rad_s\n";
 
 fn run(args: &[&str]) -> Output {
     Command::new(BIN).args(args).output().expect("run motiond")
@@ -33,20 +28,6 @@ fn stderr(out: &Output) -> String {
 
 fn ok(out: &Output) {
     assert!(out.status.success(), "failed: {}", stderr(out));
-}
-
-/// `rows` samples of the bundled flight from data row `first_row` (60 Hz), header included.
-fn slice(dir: &Path, name: &str, first_row: usize, rows: usize) -> PathBuf {
-    let text = std::fs::read_to_string(FLIGHT).unwrap();
-    let mut lines = text.lines();
-    let mut out = format!("{}\n", lines.next().unwrap());
-    for l in lines.skip(first_row).take(rows) {
-        out.push_str(l);
-        out.push('\n');
-    }
-    let path = dir.join(name);
-    std::fs::write(&path, out).unwrap();
-    path
 }
 
 fn s(p: &Path) -> &str {
@@ -122,24 +103,45 @@ fn bad_input_exits_1_naming_the_problem_and_writes_nothing() {
     let dir = temp_dir("tune-bad");
     let out = dir.join("tuned.toml");
     let good = slice(&dir, "good.csv", 1440, 120);
+    // The broken flights are the good one edited: a column dropped, one value made
+    // non-finite, every row removed.
+    let text = std::fs::read_to_string(&good).unwrap();
+    let column =
+        |row: &str, name: &str| -> usize { row.split(',').position(|c| c == name).unwrap() };
+    let header = text.lines().next().unwrap();
+    let edited = |name: &str, edit: &dyn Fn(usize, Vec<&str>) -> Option<Vec<String>>| {
+        let rows: Vec<String> = text
+            .lines()
+            .enumerate()
+            .filter_map(|(i, l)| edit(i, l.split(',').collect()))
+            .map(|cells| cells.join(",") + "\n")
+            .collect();
+        let path = dir.join(name);
+        std::fs::write(&path, rows.concat()).unwrap();
+        path
+    };
+    let keep = |cells: Vec<&str>| cells.into_iter().map(str::to_owned).collect::<Vec<_>>();
+    let r = column(header, "r_rad_s");
+    let missing = edited("missing.csv", &|_, mut c| {
+        c.remove(r);
+        Some(keep(c))
+    });
+    let set = |col: usize, row: usize, value: &'static str| {
+        move |i: usize, mut c: Vec<&str>| {
+            if i == row {
+                c[col] = value;
+            }
+            Some(keep(c))
+        }
+    };
+    let nan = edited("nan.csv", &set(column(header, "q_rad_s"), 40, "NaN"));
+    let inf = edited("inf.csv", &set(column(header, "fx_pilot_mps2"), 3, "inf"));
+    let empty = edited("empty.csv", &|i, c| (i == 0).then(|| keep(c)));
     let write = |name: &str, text: &str| {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
         p
     };
-    let missing = write(
-        "missing.csv",
-        "t_s,fx_pilot_mps2,fy_pilot_mps2,fz_pilot_mps2,p_rad_s,q_rad_s\n0,0,0,-9.8,0,0\n",
-    );
-    let nan = write(
-        "nan.csv",
-        &format!("{HEADER}0,0,0,-9.8,0,0,0\n0.1,0,0,-9.8,0,NaN,0\n"),
-    );
-    let inf = write(
-        "inf.csv",
-        &format!("{HEADER}0,0,0,-9.8,0,0,0\n0.1,inf,0,-9.8,0,0,0\n"),
-    );
-    let empty = write("empty.csv", HEADER);
     let unknown = write("unknown.toml", "preset = \"table-v\"\nno_such_key = 1\n");
     let cases: [(Vec<&str>, &[&str]); 5] = [
         (vec!["--flight", s(&missing)], &["missing.csv", "r_rad_s"]),
@@ -182,10 +184,13 @@ fn a_short_run_writes_a_replayable_commented_toml_identical_for_the_same_seed() 
     let dir = temp_dir("tune-run");
     // 6 s around the aileron doublet (fy, p, r have content).
     let flight = slice(&dir, "aileron.csv", 1440, 360);
-    let (a, b, c) = (dir.join("a.toml"), dir.join("b.toml"), dir.join("c.toml"));
+    let (a, c) = (dir.join("a.toml"), dir.join("c.toml"));
+    // The same command twice (the file names its command line, --out included).
     ok(&short_tune(&flight, &a, "3"));
-    ok(&short_tune(&flight, &b, "3"));
-    let (ta, tb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let ta = std::fs::read(&a).unwrap();
+    std::fs::remove_file(&a).unwrap();
+    ok(&short_tune(&flight, &a, "3"));
+    let tb = std::fs::read(&a).unwrap();
     assert!(ta == tb, "same seed and jobs, different files");
 
     let text = String::from_utf8(ta).unwrap();
@@ -200,7 +205,8 @@ fn a_short_run_writes_a_replayable_commented_toml_identical_for_the_same_seed() 
     }
     let evals: usize = text
         .lines()
-        .find_map(|l| {
+        .find(|l| l.starts_with("# J: "))
+        .and_then(|l| {
             l.split(" evaluations (")
                 .next()?
                 .rsplit(' ')
@@ -326,9 +332,16 @@ fn sigint_writes_the_best_so_far_and_exits_130() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `motiond omct --json` on a configuration at 30 Hz (the lowest rate a configuration
+/// allows, still 6× the highest OMCT frequency, 2.52 Hz): the same 120 points through the
+/// same CLI path in a debug build in seconds instead of minutes; the library's own tests run
+/// the 500 Hz system.
 #[test]
 fn omct_json_gives_120_finite_points() {
-    let o = run(&["omct", "--json"]);
+    let dir = temp_dir("omct-json");
+    let config = dir.join("motiond.toml");
+    std::fs::write(&config, "[pipeline]\nrate_hz = 30\n").unwrap();
+    let o = run(&["omct", "--json", "--config", s(&config)]);
     ok(&o);
     let report: Value = serde_json::from_slice(&o.stdout).unwrap();
     let points = report["points"].as_array().expect("points");
@@ -359,4 +372,6 @@ fn omct_json_gives_120_finite_points() {
         let want = 10f64.powf(0.2 * f64::from(k));
         assert!((w / want - 1.0).abs() < 1e-6, "{w} vs {want}");
     }
+    assert_eq!(report["rate_hz"].as_f64(), Some(30.0));
+    let _ = std::fs::remove_dir_all(&dir);
 }

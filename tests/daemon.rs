@@ -11,7 +11,7 @@
 
 use std::io::{BufRead, BufReader, Write};
 use std::net::{SocketAddr, TcpStream, UdpSocket};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
@@ -19,33 +19,20 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use motiond_core::geometry::{LANGLEY_L_MAX_M, LANGLEY_L_MIN_M};
-use motiond_core::{AircraftState, ForceReference};
-use motiond_protocol::control::{self, parse_server_line, to_line, Request, ServerMessage};
+use motiond_core::AircraftState;
+use motiond_protocol::control::{self, to_line, Request};
 use motiond_protocol::driver::{decode_command, encode_feedback, FeedbackPacket};
 use motiond_protocol::native::{encode, HostPacket};
-use nalgebra::Vector3;
 use serde_json::Value;
+
+mod common;
+
+use common::{free_tcp, free_udp};
 
 const RATE_HZ: f64 = 500.0;
 const MARGIN_M: f64 = 0.01;
 const V_MAX: f64 = 0.61;
 const A_MAX: f64 = 5.88399;
-
-fn free_udp() -> u16 {
-    UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-fn free_tcp() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 /// What the stub driver does with its feedback.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -314,11 +301,7 @@ park_timeout_s = 10.0
         BufReader::new(&s)
             .read_until(b'\n', &mut line)
             .map_err(|e| Value::from(e.to_string()))?;
-        match parse_server_line(&line) {
-            Ok(ServerMessage::Response(r)) if r.ok => Ok(r.result.unwrap_or(Value::Null)),
-            Ok(ServerMessage::Response(r)) => Err(serde_json::to_value(r.error).unwrap()),
-            other => Err(Value::from(format!("unexpected reply {other:?}"))),
-        }
+        common::reply(&line)
     }
 
     fn addr(&self) -> String {
@@ -408,28 +391,7 @@ impl Drop for Daemon {
 
 /// Rows of the recorded flight as host states (pilot-station forces).
 fn flight(rows: std::ops::Range<usize>) -> Vec<AircraftState> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/jsbsim-737-doublets.csv");
-    let text = std::fs::read_to_string(path).unwrap();
-    text.lines()
-        .skip(1)
-        .skip(rows.start)
-        .take(rows.len())
-        .map(|l| {
-            let v: Vec<f64> = l
-                .split(',')
-                .enumerate()
-                .filter(|(i, _)| *i != 1)
-                .map(|(_, x)| x.parse().unwrap())
-                .collect();
-            AircraftState {
-                specific_force_mps2: Vector3::new(v[1], v[2], v[3]),
-                rates_radps: Vector3::new(v[4], v[5], v[6]),
-                rate_derivs_radps2: Some(Vector3::new(v[7], v[8], v[9])),
-                attitude_rad: Some(Vector3::new(v[10], v[11], v[12])),
-                force_reference: ForceReference::PilotStation,
-            }
-        })
-        .collect()
+    common::flight()[rows].to_vec()
 }
 
 /// Send `states` as native packets at `hz`, starting at sequence `seq0`.

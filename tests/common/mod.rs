@@ -872,10 +872,26 @@ pub fn udp_drops(port: u16) -> Option<u64> {
         .and_then(|l| l.split_whitespace().last()?.parse().ok())
 }
 
+/// The bundled flight CSV (the JSBSim 737 doublets at 60 Hz).
+pub fn flight_csv() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/jsbsim-737-doublets.csv")
+}
+
+/// `DIR/NAME`: the header and `rows` samples of the bundled flight from data row
+/// `first_row` (a short flight for the offline commands).
+pub fn flight_slice(dir: &Path, name: &str, first_row: usize, rows: usize) -> PathBuf {
+    let text = std::fs::read_to_string(flight_csv()).expect("flight CSV");
+    let header = text.lines().take(1);
+    let body = text.lines().skip(1 + first_row).take(rows);
+    let lines: Vec<&str> = header.chain(body).collect();
+    let path = dir.join(name);
+    std::fs::write(&path, lines.join("\n") + "\n").expect("write the slice");
+    path
+}
+
 /// The recorded flight, as host states (pilot-station forces).
 pub fn flight() -> Vec<AircraftState> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/jsbsim-737-doublets.csv");
-    let text = std::fs::read_to_string(path).expect("flight CSV");
+    let text = std::fs::read_to_string(flight_csv()).expect("flight CSV");
     text.lines()
         .skip(1)
         .filter_map(|l| {

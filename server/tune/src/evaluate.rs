@@ -64,6 +64,19 @@ impl Base {
     pub fn limiter(&self) -> LimiterParams {
         self.engine.limiter()
     }
+
+    /// A fidelity recorder for this base: its stroke, Table I, the output limiter (whose
+    /// count the engine gives: no replica).
+    pub fn recorder(&self) -> FidelityRecorder {
+        let g = &self.engine.geometry;
+        FidelityRecorder::new(
+            self.rate_hz(),
+            (g.l_min(), g.l_max()),
+            StandardLimits::table_i(),
+        )
+        .with_limiter(self.limiter())
+        .without_limiter_replica()
+    }
 }
 
 /// A flight, parsed once.
@@ -110,14 +123,7 @@ impl Evaluator {
     pub fn new(base: &Base, max_steps: usize) -> Result<Evaluator, ReplayError> {
         let mut held = Replayer::new(base.engine.clone())?;
         held.hold()?;
-        let g = &base.engine.geometry;
-        let mut recorder = FidelityRecorder::new(
-            base.rate_hz(),
-            (g.l_min(), g.l_max()),
-            StandardLimits::table_i(),
-        )
-        .with_limiter(base.limiter())
-        .without_limiter_replica();
+        let mut recorder = base.recorder();
         recorder.reserve(max_steps);
         Ok(Evaluator {
             engine: held.clone(),
@@ -181,15 +187,9 @@ mod tests {
             ..base.engine.clone()
         })
         .unwrap();
-        let g = &base.engine.geometry;
-        let mut recorder = FidelityRecorder::new(
-            base.rate_hz(),
-            (g.l_min(), g.l_max()),
-            StandardLimits::table_i(),
-        )
-        .with_limiter(base.limiter())
-        .with_tilt_rate_limit(params.tilt_rate_limit_radps)
-        .without_limiter_replica();
+        let mut recorder = base
+            .recorder()
+            .with_tilt_rate_limit(params.tilt_rate_limit_radps);
         engine.trim(&flight.samples[0].state).unwrap();
         let before = engine.limited_ticks();
         for (_, i) in StepTimes::new(&flight.samples, engine.step_s()) {

@@ -11,7 +11,12 @@ use motiond_core::cueing::Algorithm;
 use motiond_core::washout::Preset;
 
 /// Arguments of `motiond omct`.
+///
+/// Its own group id: clap names the group of an `Args` struct after the type, and the
+/// flattened `motiond_analysis::Args` is an `Args` too (a duplicate group id is a panic of
+/// clap's debug assertions).
 #[derive(Debug, clap::Args)]
+#[group(id = "omct_command")]
 pub struct Args {
     #[command(flatten)]
     omct: motiond_analysis::Args,
