@@ -11,7 +11,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -29,6 +29,9 @@ fn stderr(out: &Output) -> String {
 fn ok(out: &Output) {
     assert!(out.status.success(), "failed: {}", stderr(out));
 }
+
+/// An edit of one CSV row (index, cells); `false` drops the row.
+type RowEdit = dyn Fn(usize, &mut Vec<String>) -> bool;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -109,34 +112,35 @@ fn bad_input_exits_1_naming_the_problem_and_writes_nothing() {
     let column =
         |row: &str, name: &str| -> usize { row.split(',').position(|c| c == name).unwrap() };
     let header = text.lines().next().unwrap();
-    let edited = |name: &str, edit: &dyn Fn(usize, Vec<&str>) -> Option<Vec<String>>| {
-        let rows: Vec<String> = text
-            .lines()
-            .enumerate()
-            .filter_map(|(i, l)| edit(i, l.split(',').collect()))
-            .map(|cells| cells.join(",") + "\n")
-            .collect();
+    // `edit(row, cells)` changes a row in place; `false` drops it.
+    let edited = |name: &str, edit: &RowEdit| {
+        let mut out = String::new();
+        for (i, line) in text.lines().enumerate() {
+            let mut cells: Vec<String> = line.split(',').map(str::to_owned).collect();
+            if edit(i, &mut cells) {
+                out.push_str(&(cells.join(",") + "\n"));
+            }
+        }
         let path = dir.join(name);
-        std::fs::write(&path, rows.concat()).unwrap();
+        std::fs::write(&path, out).unwrap();
         path
     };
-    let keep = |cells: Vec<&str>| cells.into_iter().map(str::to_owned).collect::<Vec<_>>();
     let r = column(header, "r_rad_s");
-    let missing = edited("missing.csv", &|_, mut c| {
+    let missing = edited("missing.csv", &move |_, c| {
         c.remove(r);
-        Some(keep(c))
+        true
     });
     let set = |col: usize, row: usize, value: &'static str| {
-        move |i: usize, mut c: Vec<&str>| {
+        move |i: usize, c: &mut Vec<String>| {
             if i == row {
-                c[col] = value;
+                c[col] = value.to_owned();
             }
-            Some(keep(c))
+            true
         }
     };
     let nan = edited("nan.csv", &set(column(header, "q_rad_s"), 40, "NaN"));
     let inf = edited("inf.csv", &set(column(header, "fx_pilot_mps2"), 3, "inf"));
-    let empty = edited("empty.csv", &|i, c| (i == 0).then(|| keep(c)));
+    let empty = edited("empty.csv", &|i, _| i == 0);
     let write = |name: &str, text: &str| {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
