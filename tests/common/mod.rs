@@ -16,7 +16,7 @@
 
 #![allow(dead_code)] // each test file uses a part of the harness
 
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -822,6 +822,27 @@ impl Drop for Daemon {
     }
 }
 
+/// Read until EOF (or an error: a reset); `true` if the server closed `s` within `timeout`.
+pub fn closed_within(s: &mut TcpStream, timeout: Duration) -> bool {
+    s.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let t0 = Instant::now();
+    let mut buf = vec![0u8; 1 << 16];
+    while t0.elapsed() < timeout {
+        match s.read(&mut buf) {
+            Ok(0) => return true,
+            Ok(_) => {}
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(_) => return true,
+        }
+    }
+    false
+}
+
 /// The result of a control reply line.
 pub fn reply(line: &[u8]) -> Result<Value, Value> {
     match parse_server_line(line) {
@@ -851,10 +872,26 @@ pub fn udp_drops(port: u16) -> Option<u64> {
         .and_then(|l| l.split_whitespace().last()?.parse().ok())
 }
 
+/// The bundled flight CSV (the JSBSim 737 doublets at 60 Hz).
+pub fn flight_csv() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/jsbsim-737-doublets.csv")
+}
+
+/// `DIR/NAME`: the header and `rows` samples of the bundled flight from data row
+/// `first_row` (a short flight for the offline commands).
+pub fn flight_slice(dir: &Path, name: &str, first_row: usize, rows: usize) -> PathBuf {
+    let text = std::fs::read_to_string(flight_csv()).expect("flight CSV");
+    let header = text.lines().take(1);
+    let body = text.lines().skip(1 + first_row).take(rows);
+    let lines: Vec<&str> = header.chain(body).collect();
+    let path = dir.join(name);
+    std::fs::write(&path, lines.join("\n") + "\n").expect("write the slice");
+    path
+}
+
 /// The recorded flight, as host states (pilot-station forces).
 pub fn flight() -> Vec<AircraftState> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/jsbsim-737-doublets.csv");
-    let text = std::fs::read_to_string(path).expect("flight CSV");
+    let text = std::fs::read_to_string(flight_csv()).expect("flight CSV");
     text.lines()
         .skip(1)
         .filter_map(|l| {
