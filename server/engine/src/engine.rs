@@ -99,6 +99,11 @@ impl<O, F: FnMut(&O)> TickProbe<O> for F {
 /// off would change the differenced felt cue by less than 1e-6 m/s².
 pub const PASSED_TOLERANCE_M: f64 = 1e-13;
 
+/// Largest length residual (m) at which the pose of the last command is taken as the
+/// measured pose of feedback that echoes that command bitwise: 1000 times below the
+/// measured-pose solve's tolerance (`measured_tracker`).
+const ECHO_RESIDUAL_M: f64 = 1e-10;
+
 /// The part of the washout's output of this tick that phases 4 and 5 reuse.
 #[derive(Debug, Clone, Copy)]
 struct CueSample {
@@ -491,6 +496,12 @@ impl<C: Cueing> Engine<C> {
 
     /// The measured pose of finite measured lengths.
     fn measure(&mut self, lengths: &[f64; 6]) {
+        if let Some(pose) = self.echoed_command(lengths) {
+            self.meas_tracker.accept(pose);
+            self.pose_meas = Some(pose);
+            self.inverse_failed = false;
+            return;
+        }
         // Warm start from the previous solutions (the tracker extrapolates and reuses the
         // last factorization); from the command before the first.
         if self.pose_meas.is_none() {
@@ -505,6 +516,28 @@ impl<C: Cueing> Engine<C> {
         }
     }
 
+    /// The pose of the last command sent, when the measured lengths are bitwise that
+    /// command's (an ideal base echoing it: replay, tune, the simulator) and that pose
+    /// reproduces them, checked here, to [`ECHO_RESIDUAL_M`]: a solution the Newton
+    /// solve would accept (its tolerance is 1e-7 m; the pose sent is the target, within
+    /// 1e-13 m of its lengths, or the command solved back to 1e-13 m), so solving again
+    /// is skipped. Lengths outside the solver's range are left to it (its error is a
+    /// fault). Real feedback, never bitwise the command, is solved as before.
+    fn echoed_command(&self, lengths: &[f64; 6]) -> Option<Pose> {
+        if lengths != &self.lengths_cmd {
+            return None;
+        }
+        let g = &self.params.geometry;
+        let (lo, hi) = (g.l_min(), g.l_max());
+        let pose = self.pose_sent;
+        let own = kinematics::lengths(g, &pose);
+        let exact = lengths
+            .iter()
+            .zip(own.iter())
+            .all(|(l, o)| (lo..=hi).contains(l) && (l - o).abs() <= ECHO_RESIDUAL_M);
+        exact.then_some(pose)
+    }
+
     /// Phase 1½ (issue 14 item 1): no command before the driver's feedback seeds the
     /// limiter at the measured lengths and velocities ([`crate::seed`]); a seeded base is
     /// then brought to rest where it is ([`Engine::come_to_rest`]). Feedback lost while at
@@ -512,9 +545,15 @@ impl<C: Cueing> Engine<C> {
     /// feedback timeout's fault parks the base first).
     fn link(&mut self, inp: &TickInput) {
         let timeout_ns = self.params.feedback_timeout_ms.saturating_mul(1_000_000);
-        let seed = self
-            .seed
-            .observe(inp.feedback.as_ref(), inp.now_ns, timeout_ns);
+        // A live engine never reads the seed (and empties it when it stops being live):
+        // only the packet count is kept then (`FeedbackSeed::note`), not the fit.
+        let seed = if self.live {
+            self.seed.note(inp.feedback.as_ref());
+            None
+        } else {
+            self.seed
+                .observe(inp.feedback.as_ref(), inp.now_ns, timeout_ns)
+        };
         if self.live {
             let at_rest = !self.stopping && self.supervisor.is_parked() && self.limiter.at_rest();
             if !self.feedback_fresh() && at_rest {

@@ -100,6 +100,17 @@ impl FeedbackSeed {
         self.fit(now_ns)
     }
 
+    /// Take note of the newest feedback's count without keeping the packet or fitting: for
+    /// an engine that is live, whose seed would not be read. Exact: the engine empties the
+    /// estimator ([`FeedbackSeed::clear`]) whenever it stops being live, before the next
+    /// [`FeedbackSeed::observe`] reads it, so the packets it would have kept meanwhile are
+    /// never used; only the count carries over (a packet already seen is not taken again).
+    pub fn note(&mut self, fb: Option<&FeedbackInput>) {
+        if let Some(fb) = fb {
+            self.last_count = fb.count;
+        }
+    }
+
     /// The packets of the window, newest first.
     fn recent(&self) -> impl Iterator<Item = &(u64, [f64; 6])> {
         let newest = (self.next + RING - 1) % RING;
