@@ -59,9 +59,46 @@ impl LegEnvelope {
     /// (`v_lo > v_hi`) only for a state that already violates the braking condition.
     #[inline]
     pub fn velocity_window(&self, l: f64, v: f64) -> (f64, f64) {
+        self.velocity_window_clear_of(l, v, f64::INFINITY)
+    }
+
+    /// A distance to a bound (m) from which the braking speed allows at least the velocity
+    /// limit: `stopping_speed(d) ≥ velocity_limit` for every `d ≥` it, as computed, since
+    /// every operation of [`stopping_speed`] is correctly rounded and so non-decreasing in
+    /// `d` (for a positive acceleration and step); the value is checked, not assumed
+    /// (infinite, i.e. never used, when the check fails). Farther than this from a bound,
+    /// `min(…, v_max, stopping_speed)` is `min(…, v_max)` bit for bit: the square root can
+    /// be skipped ([`LegEnvelope::velocity_window_clear_of`]).
+    pub fn free_distance(&self) -> f64 {
         let (a, dt, vmax) = (self.accel_limit_mps2, self.dt_s, self.velocity_limit_mps);
-        let up = stopping_speed(self.hi_m - l, a, dt);
-        let down = stopping_speed(l - self.lo_m, a, dt);
+        // The exact distance `v·dt + v²/(2a)`, with room for rounding.
+        let d = (vmax * dt + vmax * vmax / (2.0 * a)) * (1.0 + 1e-9);
+        if a > 0.0 && dt > 0.0 && d.is_finite() && stopping_speed(d, a, dt) >= vmax {
+            d
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The braking speed towards a bound `distance_m` away, or `v_max` when the distance is
+    /// at least `free_m` ([`LegEnvelope::free_distance`]; exact wherever it is used under a
+    /// `min(v_max)`).
+    #[inline]
+    pub fn braking_speed(&self, distance_m: f64, free_m: f64) -> f64 {
+        if distance_m >= free_m {
+            self.velocity_limit_mps
+        } else {
+            stopping_speed(distance_m, self.accel_limit_mps2, self.dt_s)
+        }
+    }
+
+    /// [`LegEnvelope::velocity_window`] given `free_m` of [`LegEnvelope::free_distance`]
+    /// (or infinity), bit for bit the same window.
+    #[inline]
+    pub fn velocity_window_clear_of(&self, l: f64, v: f64, free_m: f64) -> (f64, f64) {
+        let (a, dt, vmax) = (self.accel_limit_mps2, self.dt_s, self.velocity_limit_mps);
+        let up = self.braking_speed(self.hi_m - l, free_m);
+        let down = self.braking_speed(l - self.lo_m, free_m);
         let lo = (v - a * dt).max(-vmax).max(-down);
         let hi = (v + a * dt).min(vmax).min(up);
         (lo, hi)
@@ -82,7 +119,14 @@ impl LegEnvelope {
     /// (with a relative slack of 1e-9 for rounding).
     #[inline]
     pub fn admits(&self, l: f64, v: f64, l_next: f64) -> bool {
-        let (lo, hi) = self.velocity_window(l, v);
+        self.admits_clear_of(l, v, l_next, f64::INFINITY)
+    }
+
+    /// [`LegEnvelope::admits`] given `free_m` of [`LegEnvelope::free_distance`] (or
+    /// infinity), the same answer.
+    #[inline]
+    pub fn admits_clear_of(&self, l: f64, v: f64, l_next: f64, free_m: f64) -> bool {
+        let (lo, hi) = self.velocity_window_clear_of(l, v, free_m);
         let v_next = (l_next - l) / self.dt_s;
         let slack = CHECK_SLACK * (1.0 + v.abs() + v_next.abs());
         v_next.is_finite()
@@ -116,6 +160,37 @@ mod tests {
             velocity_limit_mps: 0.61,
             accel_limit_mps2: 0.6 * crate::G,
             dt_s: 0.002,
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// The braking speed skipped beyond the free distance changes no bit of the window
+        /// or of the admission, anywhere in (and around) the stroke, at any speed and rate.
+        #[test]
+        fn the_free_distance_changes_no_bit(
+            states in proptest::collection::vec(
+                (2.5f64..4.3, -1.0f64..1.0, 2.5f64..4.3), 1..200,
+            ),
+            rate_hz in proptest::prop_oneof![
+                proptest::strategy::Just(30.0f64),
+                proptest::strategy::Just(500.0),
+                proptest::strategy::Just(2000.0),
+            ],
+        ) {
+            let e = LegEnvelope { dt_s: 1.0 / rate_hz, ..env() };
+            let free = e.free_distance();
+            // v·dt + v²/(2a) for 0.61 m/s at 0.6 g: 31.6 mm plus 0.3 … 20 mm.
+            proptest::prop_assert!(free > 0.0316 && free < 0.053, "{}", free);
+            for (l, v, l_next) in states {
+                let (a, b) = (e.velocity_window_clear_of(l, v, free), e.velocity_window(l, v));
+                proptest::prop_assert_eq!(a.0.to_bits(), b.0.to_bits());
+                proptest::prop_assert_eq!(a.1.to_bits(), b.1.to_bits());
+                proptest::prop_assert_eq!(
+                    e.admits_clear_of(l, v, l_next, free),
+                    e.admits(l, v, l_next)
+                );
+            }
         }
     }
 

@@ -136,6 +136,8 @@ pub struct Feasibility {
     poses: [Pose; 2],
     /// Lengths of `p₁` and `p₂`, m.
     lengths: [[f64; 6]; 2],
+    /// `limits.legs.free_distance()`, computed once (see [`LegEnvelope::free_distance`]).
+    free_m: f64,
 }
 
 impl Feasibility {
@@ -143,6 +145,7 @@ impl Feasibility {
     pub fn new(geometry: &Geometry, limits: FeasibilityLimits, pose: Pose) -> Feasibility {
         let l = lengths(geometry, &pose);
         Feasibility {
+            free_m: limits.legs.free_distance(),
             limits,
             poses: [pose; 2],
             lengths: [l; 2],
@@ -161,6 +164,7 @@ impl Feasibility {
 
     /// Replace the limits (the history is kept).
     pub fn set_limits(&mut self, limits: FeasibilityLimits) {
+        self.free_m = limits.legs.free_distance();
         self.limits = limits;
     }
 
@@ -186,7 +190,7 @@ impl Feasibility {
         let e = &self.limits.legs;
         let [l1, l2] = &self.lengths;
         pose.is_finite()
-            && (0..6).all(|i| e.admits(l1[i], (l1[i] - l2[i]) / e.dt_s, l[i]))
+            && (0..6).all(|i| e.admits_clear_of(l1[i], (l1[i] - l2[i]) / e.dt_s, l[i], self.free_m))
             && self.admits_pose(pose)
             && self.stoppable(pose, l)
     }

@@ -63,6 +63,23 @@ pub fn limit_leg(
     target_m: f64,
     prev_target_m: f64,
 ) -> (LegState, LegReport) {
+    limit_leg_clear_of(p, free_distance(p), state, target_m, prev_target_m)
+}
+
+/// The distance from a bound beyond which its braking speed cannot bind
+/// ([`LimiterParams::free_distance`]: there the square root is skipped, bit for bit).
+fn free_distance(p: &LimiterParams) -> f64 {
+    p.free_distance()
+}
+
+/// [`limit_leg`] given `free_m` of [`free_distance`] (computed once per step of six legs).
+fn limit_leg_clear_of(
+    p: &LimiterParams,
+    free_m: f64,
+    state: LegState,
+    target_m: f64,
+    prev_target_m: f64,
+) -> (LegState, LegReport) {
     let mut report = LegReport::default();
     let (l, v) = (state.position_m, state.velocity_mps);
     let (a, dt, vmax) = (p.accel_limit_mps2, p.dt_s, p.velocity_limit_mps);
@@ -87,8 +104,9 @@ pub fn limit_leg(
     };
 
     // Braking envelope: speed towards each bound from which the bound can still be kept.
-    let up_max = stopping_speed(p.hi_m - l, a, dt);
-    let down_max = stopping_speed(l - p.lo_m, a, dt);
+    // Beyond `free_m` from a bound its braking speed is at least `vmax` (`free_distance`).
+    let up_max = p.braking_speed(p.hi_m - l, free_m);
+    let down_max = p.braking_speed(l - p.lo_m, free_m);
     let window_lo = (v - a * dt).max(-vmax).max(-down_max);
     let window_hi = (v + a * dt).min(vmax).min(up_max);
 
@@ -135,6 +153,8 @@ pub struct LimiterReport {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limiter {
     params: LimiterParams,
+    /// `params.free_distance()`, computed once (the step of one tick's).
+    free_m: f64,
     legs: [LegState; 6],
     prev_target: [f64; 6],
 }
@@ -143,6 +163,7 @@ impl Limiter {
     /// A limiter at rest at `lengths_m` (each clamped into the range; non-finite → middle).
     pub fn new(params: LimiterParams, lengths_m: [f64; 6]) -> Limiter {
         let mut limiter = Limiter {
+            free_m: free_distance(&params),
             params,
             legs: [LegState::default(); 6],
             prev_target: [f64::NAN; 6],
@@ -238,6 +259,12 @@ impl Limiter {
             dt_s: self.params.dt_s * ticks.max(1) as f64,
             ..self.params
         };
+        // One tick's step is `self.params`' own (`dt · 1.0`): its distance is cached.
+        let free_m = if ticks <= 1 {
+            self.free_m
+        } else {
+            free_distance(&params)
+        };
         let mut report = LimiterReport::default();
         for ((leg_state, prev), &target) in self
             .legs
@@ -245,7 +272,7 @@ impl Limiter {
             .zip(self.prev_target.iter_mut())
             .zip(targets_m.iter())
         {
-            let (state, leg) = limit_leg(&params, *leg_state, target, *prev);
+            let (state, leg) = limit_leg_clear_of(&params, free_m, *leg_state, target, *prev);
             *leg_state = state;
             *prev = target;
             report.limited_legs += u8::from(leg.limited);
@@ -482,6 +509,28 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Skipping the braking speed of a bound farther than `free_distance` changes no
+        /// bit of the result, anywhere in (and around) the range, at any speed and rate.
+        #[test]
+        fn the_skipped_braking_speed_changes_no_bit(
+            legs in proptest::collection::vec(
+                (2.5f64..4.3, -1.0f64..1.0, 2.0f64..5.0, 2.0f64..5.0), 1..200,
+            ),
+            rate_hz in prop_oneof![Just(30.0f64), Just(500.0), Just(2000.0)],
+        ) {
+            let p = LimiterParams { dt_s: 1.0 / rate_hz, ..P };
+            let free = free_distance(&p);
+            prop_assert!(free > 0.0316 && free < 0.034 + P.velocity_limit_mps / 30.0, "{free}");
+            for (l, v, t, prev) in legs {
+                let s = LegState { position_m: l, velocity_mps: v };
+                let (a, ra) = limit_leg_clear_of(&p, free, s, t, prev);
+                let (b, rb) = limit_leg_clear_of(&p, f64::INFINITY, s, t, prev);
+                prop_assert_eq!(a.position_m.to_bits(), b.position_m.to_bits());
+                prop_assert_eq!(a.velocity_mps.to_bits(), b.velocity_mps.to_bits());
+                prop_assert_eq!(ra, rb);
+            }
+        }
+
         /// From rest anywhere in the range, any target sequence (finite, wild or non-finite)
         /// gives commands inside the range whose differenced velocity and acceleration are
         /// inside the limits, and the fallback is never needed.

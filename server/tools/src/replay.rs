@@ -168,6 +168,27 @@ impl Replayer {
         self.step_commanded(state).map(|(o, _)| o)
     }
 
+    /// [`Replayer::step_or_faded`], the washout's output shown to `probe` inside the tick
+    /// instead of copied out of it (the tuner's loop: no copy of the output per step);
+    /// whether the washout ran (the engine still engaged when it did not).
+    pub fn step_into<P: FnMut(&PipelineOutput)>(
+        &mut self,
+        state: &AircraftState,
+        probe: &mut P,
+    ) -> Result<bool, ReplayError> {
+        let mut ran = false;
+        self.rig
+            .tick_probed(Some(state), &mut |o: &PipelineOutput| {
+                ran = true;
+                probe(o);
+            });
+        if ran || self.rig.engine().supervisor().state() == State::Engaged {
+            Ok(ran)
+        } else {
+            Err(self.left_cue())
+        }
+    }
+
     /// [`Replayer::step_or_faded`], with the lengths the engine commanded this tick (after
     /// the output limiter), m.
     pub fn step_commanded(

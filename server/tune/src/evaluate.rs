@@ -152,11 +152,12 @@ impl Evaluator {
         };
         self.engine.trim_held(&first.state)?;
         let limited_before = self.engine.limited_ticks();
+        let recorder = &mut self.recorder;
         for (_, i) in StepTimes::new(&flight.samples, self.engine.step_s()) {
-            // A host event's fade writes no row in replay, and scores none here.
-            if let Some(out) = self.engine.step_or_faded(&flight.samples[i].state)? {
-                self.recorder.push(&out);
-            }
+            // A host event's fade writes no row in replay, and scores none here (the probe
+            // sees only the ticks whose washout ran, the rows replay writes).
+            self.engine
+                .step_into(&flight.samples[i].state, &mut |o| recorder.push(o))?;
         }
         self.recorder
             .set_output_limiter_ticks(self.engine.limited_ticks() - limited_before);

@@ -235,6 +235,8 @@ pub struct Summary {
 #[derive(Debug, Clone)]
 pub struct FidelityRecorder {
     rate_hz: f64,
+    /// `1 / rate_hz`, s (divided once, not on every step).
+    h: f64,
     l_range: (f64, f64),
     standard: StandardLimits,
     thresholds: Thresholds,
@@ -278,6 +280,7 @@ impl FidelityRecorder {
         };
         let mut r = FidelityRecorder {
             rate_hz,
+            h: 1.0 / rate_hz,
             l_range,
             standard,
             thresholds: Thresholds::default(),
@@ -411,10 +414,9 @@ impl FidelityRecorder {
             self.felt[k].push(f.specific_force_mps2[k]);
             self.felt[k + 3].push(f.rates_radps[k]);
         }
-        self.tilt
-            .push(o.tilt_rates_radps[0].abs().max(o.tilt_rates_radps[1].abs()));
+        let t = o.tilt_rates_radps[0].abs().max(o.tilt_rates_radps[1].abs());
+        self.tilt.push(t);
         if let Some(limit) = self.tilt_limit {
-            let t = o.tilt_rates_radps[0].abs().max(o.tilt_rates_radps[1].abs());
             if t > limit * (1.0 + LIMIT_SLACK) + 1e-12 {
                 self.violations.tilt_rate += 1;
             }
@@ -465,7 +467,7 @@ impl FidelityRecorder {
     fn push_motion(&mut self, o: &PipelineOutput, pose: &[f64; 6]) {
         // Table I velocity and acceleration of the commanded pose, differenced (the base
         // starts at rest at the first pose).
-        let h = 1.0 / self.rate_hz;
+        let h = self.h;
         let xyz = [pose[0], pose[1], pose[2]];
         let vel = self
             .prev_pose
