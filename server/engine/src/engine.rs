@@ -104,6 +104,10 @@ pub const PASSED_TOLERANCE_M: f64 = 1e-13;
 /// measured-pose solve's tolerance (`measured_tracker`).
 const ECHO_RESIDUAL_M: f64 = 1e-10;
 
+/// Ticks between the measured-pose solves of feedback that echoes the command (see
+/// `Engine::echoed_command`): the solver's own reuse bound for a Jacobian factorization.
+const ECHO_SOLVE_EVERY: u64 = 64;
+
 /// The part of the washout's output of this tick that phases 4 and 5 reuse.
 #[derive(Debug, Clone, Copy)]
 struct CueSample {
@@ -522,9 +526,14 @@ impl<C: Cueing> Engine<C> {
     /// solve would accept (its tolerance is 1e-7 m; the pose sent is the target, within
     /// 1e-13 m of its lengths, or the command solved back to 1e-13 m), so solving again
     /// is skipped. Lengths outside the solver's range are left to it (its error is a
-    /// fault). Real feedback, never bitwise the command, is solved as before.
+    /// fault), and every [`ECHO_SOLVE_EVERY`]th tick is solved anyway, so the solver still
+    /// forms a new Jacobian and checks its condition regularly: its factorization ages
+    /// with every accepted pose and is renewed after 64 ticks (`REUSE_MAX_TICKS`), i.e.
+    /// on the first or second of these solves, at most 128 ticks apart (or sooner once
+    /// the base has moved 5 cm). Real feedback, never bitwise the command, is solved as
+    /// before.
     fn echoed_command(&self, lengths: &[f64; 6]) -> Option<Pose> {
-        if lengths != &self.lengths_cmd {
+        if lengths != &self.lengths_cmd || self.last_tick % ECHO_SOLVE_EVERY == 0 {
             return None;
         }
         let g = &self.params.geometry;
