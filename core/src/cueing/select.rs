@@ -203,6 +203,15 @@ impl SelectedOutput {
             SelectedOutput::Langley(o) => *o,
         }
     }
+
+    /// [`SelectedOutput::record`] lent to `f` instead of copied (the tuner's loop reads it
+    /// once per step): for the Langley washout its own output, in place.
+    #[inline]
+    pub fn with_record<R>(&self, f: impl FnOnce(&PipelineOutput) -> R) -> R {
+        match self {
+            SelectedOutput::Langley(o) => f(o),
+        }
+    }
 }
 
 /// The common view of any algorithm's step in the Langley washout's record (pose, lengths,

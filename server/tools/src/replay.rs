@@ -179,9 +179,9 @@ impl Replayer {
     ) -> Result<bool, ReplayError> {
         let mut ran = false;
         self.rig
-            .tick_probed(Some(state), &mut |o: &PipelineOutput| {
+            .tick_probed(Some(state), &mut |o: &SelectedOutput| {
                 ran = true;
-                probe(o);
+                o.with_record(&mut *probe);
             });
         if ran || self.rig.engine().supervisor().state() == State::Engaged {
             Ok(ran)
