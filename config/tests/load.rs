@@ -334,6 +334,7 @@ fn the_default_preset_is_the_committed_tune_output_value_for_value() {
     let m1 = load_from_str("[washout]\npreset = \"motiond-1\"\n", "m1.toml", &no_env()).unwrap();
     assert_eq!(m1.washout, WashoutParams::motiond_1());
     assert_eq!(m1.washout.rate_scale, [0.816, 0.736, 0.806]);
+}
 
 #[test]
 fn the_cueing_algorithm_is_chosen_by_name_and_a_wrong_name_names_the_key() {
