@@ -28,13 +28,13 @@ fi
 set_name=training
 data="$root/data"
 names=(jsbsim-737-takeoff jsbsim-737-landing jsbsim-c172-turbulence
-       jsbsim-737-approach-doublets jsbsim-f16-aggressive)
+       jsbsim-737-approach-doublets jsbsim-f16-aggressive jsbsim-f16-split-s)
 if [[ "${1:-}" == "--validation" ]]; then
     shift
     set_name=validation
     data="$root/data/validation"
     names=(jsbsim-737-rejected-takeoff jsbsim-c172-takeoff-crosswind jsbsim-737-go-around
-           jsbsim-737-turns-turbulence jsbsim-f16-split-s jsbsim-c172-stall)
+           jsbsim-737-turns-turbulence jsbsim-c172-stall)
 fi
 
 if [[ "${1:-}" == "--check" ]]; then

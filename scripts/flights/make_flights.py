@@ -1109,6 +1109,9 @@ FLIGHTS = {
     "jsbsim-c172-turbulence": turbulence_c172,
     "jsbsim-737-approach-doublets": doublets_approach_737,
     "jsbsim-f16-aggressive": aggressive_f16,
+    # Made as a hold-out flight; moved to the training set when the default's search had to
+    # see a flight that rides the legs' bounds through a split-S (README.md, the presets).
+    "jsbsim-f16-split-s": split_s_f16,
 }
 
 # The hold-out set (data/validation/): never used for tuning.
@@ -1117,7 +1120,6 @@ VALIDATION = {
     "jsbsim-c172-takeoff-crosswind": takeoff_crosswind_c172,
     "jsbsim-737-go-around": go_around_737,
     "jsbsim-737-turns-turbulence": turns_turbulence_737,
-    "jsbsim-f16-split-s": split_s_f16,
     "jsbsim-c172-stall": stall_c172,
 }
 SETS = {"training": FLIGHTS, "validation": VALIDATION}

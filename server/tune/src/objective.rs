@@ -17,7 +17,11 @@
 //!   a small gain everywhere else (the mean alone does that);
 //! - the false cue: σ of the felt cue where the aircraft has no content, against
 //!   `σ_ref` = 0.3 m/s² and 1°/s (issue 12's bound);
-//! - defaults `w_c = 1`, `a = 0.5`, `b = 2`, `g₀ = 0.5`, `h = 2`, `d = 1`.
+//! - the range excess (off by default, `e = 0`): `+ e · Σ_{f,c} max(0, x_fc − x*_c)/x*_c / n`,
+//!   over every flight and channel (`n` pairs), `x_fc` how far the felt cue leaves the
+//!   aircraft's range on that axis (`range_excess` of the fidelity summary: a one-step spike
+//!   of the feasibility stage counts), `x*_c` the allowance of issue 12 (1 m/s², 3°/s);
+//! - defaults `w_c = 1`, `a = 0.5`, `b = 2`, `g₀ = 0.5`, `h = 2`, `d = 1`, `e = 0`.
 //!
 //! A candidate is **rejected** (a hard constraint, not a penalty) when any replay has a step
 //! past a limit: stroke, Table I velocity, acceleration and angles, the daemon's output
@@ -43,6 +47,16 @@ pub const FALSE_CUE_REF: [f64; 6] = [
     std::f64::consts::PI / 180.0,
 ];
 
+/// The range-excess allowance `x*_c` per channel (issue 12: 1 m/s², 3°/s).
+pub const RANGE_ALLOWANCE: [f64; 6] = [
+    1.0,
+    1.0,
+    1.0,
+    3.0 * std::f64::consts::PI / 180.0,
+    3.0 * std::f64::consts::PI / 180.0,
+    3.0 * std::f64::consts::PI / 180.0,
+];
+
 /// Per-flight correlation goals `ρ*_c` (issue 12), [`CHANNELS`] order.
 pub const CORRELATION_GOALS: [f64; 6] = [0.75, 0.5, 0.3, 0.75, 0.75, 0.75];
 
@@ -52,8 +66,9 @@ pub const FORMULA: &str =
 + d·Σ_N w_c·(σ_felt/σ_ref)² / Σ_N w_c, over the training flights × channels with content (C) \
 and without (N); ρ correlation, nrms = RMS(felt − aircraft)/σ(aircraft), G least-squares gain \
 of felt on aircraft, ρ* the correlation goal (fx 0.75, fy 0.5, fz 0.3, p q r 0.75), σ_ref \
-0.3 m/s² and 1°/s; a candidate past any limit on any flight is \
-rejected";
+0.3 m/s² and 1°/s; with `--weight range=e` also + e·mean over flights × channels of \
+max(0, x − x*)/x*, x how far the felt cue leaves the aircraft's range, x* 1 m/s² and 3°/s; a \
+candidate past any limit on any flight is rejected";
 
 /// The weights of the objective.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -70,6 +85,8 @@ pub struct Weights {
     pub goal: f64,
     /// `d`.
     pub false_cue: f64,
+    /// `e` (0: off).
+    pub range: f64,
 }
 
 impl Default for Weights {
@@ -81,6 +98,7 @@ impl Default for Weights {
             gain_target: 0.5,
             goal: 2.0,
             false_cue: 1.0,
+            range: 0.0,
         }
     }
 }
@@ -111,12 +129,13 @@ impl Weights {
                 "gain_target" => self.gain_target = value,
                 "goal" => self.goal = value,
                 "false_cue" => self.false_cue = value,
+                "range" => self.range = value,
                 _ => match CHANNELS.iter().position(|c| *c == name) {
                     Some(k) => self.channel[k] = value,
                     None => {
                         return Err(format!(
                             "`{name}`: unknown weight (channels {}; nrms, gain, gain_target, \
-                             goal, false_cue)",
+                             goal, false_cue, range)",
                             CHANNELS.join(", ")
                         ))
                     }
@@ -140,11 +159,14 @@ pub fn objective(summaries: &[Summary], w: &Weights) -> f64 {
         return REJECTED + (1.0 + hard as f64).ln();
     }
     let (mut content, mut content_w, mut none, mut none_w) = (0.0, 0.0, 0.0, 0.0);
+    let (mut excess, mut pairs) = (0.0, 0usize);
     for s in summaries {
         for (k, name) in CHANNELS.iter().enumerate() {
             let Some(c) = s.channels.get(name) else {
                 continue;
             };
+            excess += (c.range_excess - RANGE_ALLOWANCE[k]).max(0.0) / RANGE_ALLOWANCE[k];
+            pairs += 1;
             let wc = w.channel[k];
             if c.content {
                 let rho = c.correlation.unwrap_or(0.0);
@@ -173,6 +195,12 @@ pub fn objective(summaries: &[Summary], w: &Weights) -> f64 {
     } else {
         0.0
     };
+    // Added only when weighted, so that `e = 0` leaves the objective bit for bit as before.
+    let j = if w.range > 0.0 && pairs > 0 {
+        j + w.range * excess / pairs as f64
+    } else {
+        j
+    };
     if j.is_finite() {
         j
     } else {
@@ -183,6 +211,52 @@ pub fn objective(summaries: &[Summary], w: &Weights) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::evaluate::{Base, Evaluator, Flight};
+    use motiond_core::washout::WashoutParams;
+
+    fn bundled_summary() -> Summary {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../data/jsbsim-737-doublets.csv");
+        let flight = Flight::read(&path).unwrap();
+        let base = Base::default_at(500.0).unwrap();
+        let mut e = Evaluator::new(&base, flight.steps(500.0)).unwrap();
+        e.run(&WashoutParams::table_v(), &flight, false).unwrap()
+    }
+
+    #[test]
+    fn the_range_term_adds_its_mean_excess_past_the_allowance_and_is_off_at_zero() {
+        let mut s = bundled_summary();
+        for c in s.channels.values_mut() {
+            c.range_excess = 0.0;
+        }
+        let off = Weights::default();
+        let on = Weights {
+            range: 2.0,
+            ..Weights::default()
+        };
+        let j0 = objective(std::slice::from_ref(&s), &off);
+        assert!(j0 < REJECTED, "{j0}");
+        assert_eq!(
+            objective(std::slice::from_ref(&s), &on),
+            j0,
+            "no excess, no term"
+        );
+        // f_y 3 m/s² past the range (2 past the allowance), r 6°/s (3°/s past it): the mean
+        // over the 6 channels of (2/1 + 3/3) = 0.5, times e = 2.
+        s.channels.get_mut("fy").unwrap().range_excess = 3.0;
+        s.channels.get_mut("r").unwrap().range_excess = 6.0f64.to_radians();
+        let j1 = objective(std::slice::from_ref(&s), &on);
+        assert!((j1 - j0 - 2.0 * 0.5).abs() < 1e-12, "{j1} vs {j0}");
+        assert_eq!(
+            objective(std::slice::from_ref(&s), &off),
+            j0,
+            "e = 0 ignores it"
+        );
+        // An excess inside the allowance costs nothing.
+        s.channels.get_mut("fy").unwrap().range_excess = 0.9;
+        s.channels.get_mut("r").unwrap().range_excess = 2.0f64.to_radians();
+        assert_eq!(objective(std::slice::from_ref(&s), &on), j0);
+    }
 
     #[test]
     fn weights_parse_and_reject_unknown_names() {
@@ -194,5 +268,7 @@ mod tests {
         assert!(w.apply(&["fx=-1".into()]).is_err());
         assert!(w.apply(&["fx".into()]).is_err());
         assert!(w.apply(&["fx=nan".into()]).is_err());
+        w.apply(&["range=2".into()]).unwrap();
+        assert_eq!(w.range, 2.0);
     }
 }

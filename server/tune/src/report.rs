@@ -175,8 +175,8 @@ pub fn toml_document(p: &Problem, t: &Tuned, args: &Args) -> Result<String, toml
     let _ = writeln!(
         s,
         "# weights: channels fx fy fz p q r = {:?}; a (nrms) {}, b (gain) {}, g0 {}, h (goal) {}, \
-         d (false cue) {}",
-        w.channel, w.nrms, w.gain, w.gain_target, w.goal, w.false_cue
+         d (false cue) {}, e (range) {}",
+        w.channel, w.nrms, w.gain, w.gain_target, w.goal, w.false_cue, w.range
     );
     let _ = writeln!(
         s,
