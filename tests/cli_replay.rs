@@ -91,7 +91,9 @@ fn writes_the_documented_columns_one_row_per_step_and_identical_bytes_twice() {
     // tilt low-pass's steady-state gain k1 (0.58 in the default preset).
     assert!((rows[0][1] - 0.3888132).abs() < 1e-9);
     let fx_felt = header.iter().position(|h| *h == "fx_felt").unwrap();
-    let k1 = motiond_core::washout::WashoutParams::default().low_pass_x.k1;
+    let k1 = motiond_core::washout::WashoutParams::default()
+        .low_pass_x
+        .k1;
     assert!(
         (rows[0][fx_felt] - k1 * 0.3888).abs() < 0.01,
         "{} against {}",
