@@ -130,9 +130,24 @@ fn writes_the_documented_columns_one_row_per_step_and_identical_bytes_twice() {
         let a: Vec<String> = a.split(',').map(String::from).collect();
         assert_eq!(a, standard_of(b));
     }
-    // --rate changes the step count; 30 Hz is accepted.
+    // --rate changes the step count; 30 Hz is accepted with a preset whose filters are
+    // stable there (motiond-1); the default's pitch tilt loop needs ≥ 110 Hz, and replay
+    // refuses it at 30 Hz naming the block.
     let c = dir.join("c.csv");
-    ok(&replay(&input, &c, &["--rate", "30"]));
+    let low = replay(&input, &c, &["--rate", "30"]);
+    assert!(!low.status.success());
+    assert!(
+        String::from_utf8_lossy(&low.stderr).contains("shaping_pitch"),
+        "{}",
+        String::from_utf8_lossy(&low.stderr)
+    );
+    let m1 = dir.join("m1.toml");
+    std::fs::write(&m1, "[washout]\npreset = \"motiond-1\"\n").unwrap();
+    ok(&replay(
+        &input,
+        &c,
+        &["--rate", "30", "--params", m1.to_str().unwrap()],
+    ));
     let n = std::fs::read_to_string(&c).unwrap().lines().count() - 1;
     assert_eq!(n, 300);
     let _ = std::fs::remove_dir_all(&dir);

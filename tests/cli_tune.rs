@@ -344,7 +344,12 @@ fn sigint_writes_the_best_so_far_and_exits_130() {
 fn omct_json_gives_120_finite_points() {
     let dir = temp_dir("omct-json");
     let config = dir.join("motiond.toml");
-    std::fs::write(&config, "[pipeline]\nrate_hz = 30\n").unwrap();
+    // 30 Hz keeps the debug build fast; the default preset needs ≥ 110 Hz, motiond-1 not.
+    std::fs::write(
+        &config,
+        "[pipeline]\nrate_hz = 30\n[washout]\npreset = \"motiond-1\"\n",
+    )
+    .unwrap();
     let o = run(&["omct", "--json", "--config", s(&config)]);
     ok(&o);
     let report: Value = serde_json::from_slice(&o.stdout).unwrap();

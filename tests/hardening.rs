@@ -489,6 +489,9 @@ fn item13_a_fault_bit_in_a_single_feedback_packet_faults_every_time() {
         "fault-bit-once",
         &Settings {
             rate_hz: 100,
+            // The default preset's pitch tilt loop needs ≥ 110 Hz (its validation refuses
+            // 100 Hz, naming `shaping_pitch`); motiond-1 runs from 30 Hz.
+            extra: "[washout]\npreset = \"motiond-1\"\n".into(),
             ..Settings::default()
         },
     );

@@ -32,11 +32,24 @@ fn rate_outside_the_range_is_named_with_its_value() {
         keys(&from("[pipeline]\nrate_hz = 29\n")),
         ["pipeline.rate_hz"]
     );
+    // The whole range with motiond-1; the default (motiond-2) from 110 Hz: its pitch tilt
+    // loop is too fast for a longer step, and the validation says which block.
     for ok in [30, 2000] {
+        from(&format!(
+            "[pipeline]\nrate_hz = {ok}\n[washout]\npreset = \"motiond-1\"\n"
+        ))
+        .validate()
+        .unwrap();
+    }
+    for ok in [110, 2000] {
         from(&format!("[pipeline]\nrate_hz = {ok}\n"))
             .validate()
             .unwrap();
     }
+    let p = problems(&from("[pipeline]\nrate_hz = 100\n"));
+    assert_eq!(p.len(), 1, "{p:?}");
+    assert_eq!(p[0].key, "washout");
+    assert!(p[0].message.contains("shaping_pitch"), "{}", p[0]);
 }
 
 #[test]
@@ -330,12 +343,15 @@ fn geometry_files_are_read_and_checked() {
 #[test]
 fn washout_stability_is_checked_by_the_core_at_the_configured_rate() {
     // k1·g·k2 = 0.105·9.81·3.8 ≈ 3.9 < k3 = 5: the pitch tilt loop is unstable.
-    let p = problems(&from("[washout.shaping_pitch]\nk3_per_s = 5.0\n"));
+    let m1 = "[washout]\npreset = \"motiond-1\"\n";
+    let p = problems(&from(&format!(
+        "{m1}[washout.shaping_pitch]\nk3_per_s = 5.0\n"
+    )));
     assert_eq!(p.len(), 1, "{p:?}");
     assert_eq!(p[0].key, "washout");
     assert!(p[0].message.contains("shaping_pitch"), "{}", p[0]);
     // ω_n = 20 rad/s: ω·h = 0.67 > 0.5 at 30 Hz, 0.04 at 500 Hz.
-    let fast = "[washout.low_pass_x]\nomega_n_radps = 20.0\n";
+    let fast = &format!("{m1}[washout.low_pass_x]\nomega_n_radps = 20.0\n");
     from(fast).validate().unwrap();
     assert_eq!(
         keys(&from(&format!("{fast}[pipeline]\nrate_hz = 30\n"))),

@@ -78,27 +78,9 @@ fn pipeline_with(params: WashoutParams) -> MotionPipeline {
     }
 }
 
-fn washout(c: &mut Criterion) {
-    let flight = flight_500hz();
-    let mut p = pipeline();
-    c.bench_function(
-        "pipeline step: washout + predicted limits + IK (737 flight, 500 Hz)",
-        |b| {
-            let mut k = 0;
-            b.iter(|| {
-                k += 1;
-                if k == flight.len() {
-                    k = 0;
-                    p.reset();
-                }
-                p.step(black_box(&flight[k]))
-            })
-        },
-    );
-    // The shipped default (tilt-rate limit, input filter, feasibility stage with its planned
-    // stop): the figure issue 12's goal (≤ 500 ns median) is about.
-    let mut p = pipeline_with(WashoutParams::default());
-    c.bench_function("pipeline step: default preset (737 flight, 500 Hz)", |b| {
+/// One step of `p` per iteration over the flight, from the start again at its end.
+fn bench_flight(c: &mut Criterion, name: &str, mut p: MotionPipeline, flight: &[AircraftState]) {
+    c.bench_function(name, |b| {
         let mut k = 0;
         b.iter(|| {
             k += 1;
@@ -109,6 +91,24 @@ fn washout(c: &mut Criterion) {
             p.step(black_box(&flight[k]))
         })
     });
+}
+
+fn washout(c: &mut Criterion) {
+    let flight = flight_500hz();
+    bench_flight(
+        c,
+        "pipeline step: washout + predicted limits + IK (737 flight, 500 Hz)",
+        pipeline(),
+        &flight,
+    );
+    // The shipped default (tilt-rate limit, input filter, rate washout, feasibility stage
+    // with its planned stop): the figure issue 12's goal (≤ 500 ns median) is about.
+    bench_flight(
+        c,
+        "pipeline step: default preset (737 flight, 500 Hz)",
+        pipeline_with(WashoutParams::default()),
+        &flight,
+    );
     let mut p = pipeline();
     p.set_hold(true);
     c.bench_function("pipeline step: hold mode (trim iteration)", |b| {

@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
-const RATE: f64 = 100.0;
+const RATE: f64 = 125.0;
 
 #[derive(Debug, Clone)]
 struct Segment {
@@ -173,6 +173,7 @@ fn pipeline(params: WashoutParams) -> MotionPipeline {
 fn presets() -> impl Strategy<Value = WashoutParams> {
     prop_oneof![
         Just(WashoutParams::table_v()),
+        Just(WashoutParams::motiond_1()),
         Just(WashoutParams::default())
     ]
 }
