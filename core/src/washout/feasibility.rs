@@ -27,7 +27,11 @@
 //!   window nearest to its own, and the pose is solved from those lengths (Newton–Raphson).
 //!   Each sampled `k` is also tried projected onto the legs' windows: a leg riding its
 //!   bound leaves every coasting pose off its window by the curvature of eq. (A1), ≈ 1e-9 m
-//!   (this was the fallback's one cause on the flights in `data/` and `data/validation/`).
+//!   (the cause of every fallback step of the default and `table-v` on the flights in
+//!   `data/` and `data/validation/`). A second cause remains with other parameter sets: a
+//!   leg on its bound with a small velocity into it (1 mm/s), extrapolated over a long
+//!   planned stop (a roll rate's, 1.1 s), passes the stroke by more than `STOP_SLACK_M`
+//!   (seen: 364 steps on the F-16 split-S with a set tuned without that flight).
 //!
 //! Why this over limiting the rotation upstream: it covers every cause at once (rotation,
 //! translation, a third leg, lead compensation), it is exact for the envelope the daemon
