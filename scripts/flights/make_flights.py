@@ -518,10 +518,17 @@ def turbulence_c172():
     fl["atmosphere/turbulence/milspec/severity"] = 3  # moderate: 1e-3 exceedance
     ap = Autopilot(fl, 1, kq=2.0, kqi=2.0, k_phi=1.0, k_p=0.5, k_gamma=(1.2, 0.25),
                    throttle0=fl["fcs/throttle-cmd-norm[0]"])
-    h_ref = fl["position/h-sl-ft"]
     # (end time s, phase, bank deg)
     plan = [(10, "straight", 0), (35, "turn-left", -30), (50, "straight", 0),
             (80, "turn-right", 30), (95, "straight", 0)]
+    return fly_turns(fl, ap, plan, roll_in_dps=10, hdot_max_fps=8, vc_kts=100.0)
+
+
+def fly_turns(fl, ap, plan, roll_in_dps, hdot_max_fps, vc_kts):
+    """Fly `plan` [(end time s, phase, bank deg), ...] after 5 s of settling: bank rolled in
+    at `roll_in_dps`, sideslip nulled, height held (climb rate within ±`hdot_max_fps`),
+    speed `vc_kts`. Recording starts after the settling."""
+    h_ref = fl["position/h-sl-ft"]
     phi_cmd = 0.0
     settle = int(5 / DT)
     n = 0
@@ -535,11 +542,13 @@ def turbulence_c172():
             break
         fl.phase = seg[1] if fl.recording else "straight"
         target = seg[2] * DEG if fl.recording else 0.0
-        phi_cmd += clamp(target - phi_cmd, -10 * DEG * DT, 10 * DEG * DT)  # 10 deg/s roll-in
+        step = roll_in_dps * DEG * DT
+        phi_cmd += clamp(target - phi_cmd, -step, step)
         ap.bank(phi_cmd)
         ap.rudder_air()
-        ap.elevator(ap.theta_for_hdot(clamp(0.2 * (h_ref - fl["position/h-sl-ft"]), -8, 8)))
-        ap.throttle(100.0)
+        dh = 0.2 * (h_ref - fl["position/h-sl-ft"])
+        ap.elevator(ap.theta_for_hdot(clamp(dh, -hdot_max_fps, hdot_max_fps)))
+        ap.throttle(vc_kts)
         fl.step()
     return fl
 
@@ -894,29 +903,9 @@ def turns_turbulence_737():
     air_start(fl, 8000.0, 250.0, 150.0)
     turbulence(fl, 77, 3, 30.0)
     ap = Autopilot(fl, 2, throttle0=fl["fcs/throttle-cmd-norm[0]"])
-    h_ref = fl["position/h-sl-ft"]
     plan = [(8, "straight", 0), (38, "turn-left", -35), (50, "straight", 0),
             (80, "turn-right", 45), (92, "straight", 0)]
-    phi_cmd = 0.0
-    settle = int(5 / DT)
-    n = 0
-    while True:
-        if n == settle:
-            fl.start_recording()
-        n += 1
-        t = fl.t
-        seg = next((p for p in plan if t < p[0]), None)
-        if seg is None:
-            break
-        fl.phase = seg[1] if fl.recording else "straight"
-        target = seg[2] * DEG if fl.recording else 0.0
-        phi_cmd += clamp(target - phi_cmd, -5 * DEG * DT, 5 * DEG * DT)  # 5 deg/s roll-in
-        ap.bank(phi_cmd)
-        ap.rudder_air()
-        ap.elevator(ap.theta_for_hdot(clamp(0.2 * (h_ref - fl["position/h-sl-ft"]), -15, 15)))
-        ap.throttle(250.0)
-        fl.step()
-    return fl
+    return fly_turns(fl, ap, plan, roll_in_dps=5, hdot_max_fps=15, vc_kts=250.0)
 
 
 # --------------------------------------------------------------------------------------------

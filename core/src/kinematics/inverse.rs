@@ -849,22 +849,26 @@ mod tests {
         assert!((s.pose.x - pose_at(200).x).abs() <= 1e-9);
     }
 
+    /// Tick `k` at 500 Hz of a washout-like motion: sinusoids of 0.1–0.25 m and 0.05–0.1 rad
+    /// on every axis, around a 0.15 rad pitch.
+    fn washout_like_pose(k: usize) -> Pose {
+        let t = k as f64 / 500.0;
+        Pose {
+            x: 0.25 * (3.1 * t).sin(),
+            y: 0.2 * (2.5 * t + 1.0).sin(),
+            z: -0.1 * (4.4 * t).sin(),
+            psi: 0.1 * (1.9 * t).sin(),
+            theta: 0.15 + 0.05 * (1.3 * t).sin(),
+            phi: 0.1 * (3.8 * t).cos(),
+        }
+    }
+
     #[test]
     fn tracker_reuses_its_factorization_at_500_hz() {
         // 2 s at 500 Hz of a washout-like sinusoid: the Jacobian is formed afresh on few
         // ticks (the chord path does the work), and every pose is right to 1e-9.
         let g = Geometry::langley_default();
-        let pose_at = |k: usize| {
-            let t = k as f64 / 500.0;
-            Pose {
-                x: 0.25 * (3.1 * t).sin(),
-                y: 0.2 * (2.5 * t + 1.0).sin(),
-                z: -0.1 * (4.4 * t).sin(),
-                psi: 0.1 * (1.9 * t).sin(),
-                theta: 0.15 + 0.05 * (1.3 * t).sin(),
-                phi: 0.1 * (3.8 * t).cos(),
-            }
-        };
+        let pose_at = washout_like_pose;
         let mut tracker = InverseTracker::new(pose_at(0), NewtonOptions::default());
         let mut fresh = 0;
         for k in 1..1000 {
@@ -887,17 +891,7 @@ mod tests {
         // The engine's commanded-pose tracker: most ticks' poses are known (accepted), an
         // odd tick is solved, to 1e-13 m, warm from the accepted ones.
         let g = Geometry::langley_default();
-        let pose_at = |k: usize| {
-            let t = k as f64 / 500.0;
-            Pose {
-                x: 0.25 * (3.1 * t).sin(),
-                y: 0.2 * (2.5 * t + 1.0).sin(),
-                z: -0.1 * (4.4 * t).sin(),
-                psi: 0.1 * (1.9 * t).sin(),
-                theta: 0.15 + 0.05 * (1.3 * t).sin(),
-                phi: 0.1 * (3.8 * t).cos(),
-            }
-        };
+        let pose_at = washout_like_pose;
         let o = NewtonOptions {
             tolerance_m: 1e-13,
             max_iterations: 20,
