@@ -136,6 +136,8 @@ pub struct Engine<C = Selected> {
     cue_sample: Option<CueSample>,
     /// Consecutive ticks whose commanded pose was the washout's own (reset with it).
     cue_run: u8,
+    /// The cueing has stepped since its last reset (it is not at rest).
+    cueing_stepped: bool,
     supervisor: Supervisor,
     limiter: Limiter,
     fade: CueFade,
@@ -228,6 +230,7 @@ impl<C: Cueing> Engine<C> {
             cueing,
             cue_sample: None,
             cue_run: 0,
+            cueing_stepped: false,
             supervisor: Supervisor::new(sup),
             limiter: Limiter::new(lim, park_lengths),
             fade: CueFade::new(fade_ticks),
@@ -686,6 +689,12 @@ impl<C: Cueing> Engine<C> {
         }
         // A host event closes the gate: the fade runs down on the last normal sample.
         let gate = self.host_events.gate(self.fade.is_zero());
+        // A fade at zero always fades in from a washout at rest. The gate reopens on the
+        // tick after the fade reached zero, before the reset of the faded-out arm below has
+        // run: the old states (a tilt, a yaw) would wind back in under the rising gain.
+        if self.fade.is_zero() && self.cueing_stepped {
+            self.reset_cueing();
+        }
         let (out, gain) = match (self.host_live, self.input, gate) {
             (true, Some(state), Gate::Open) => (
                 self.cueing.step(&self.intensity.apply(&state)),
@@ -704,6 +713,7 @@ impl<C: Cueing> Engine<C> {
                 self.fade.step(false),
             ),
         };
+        self.cueing_stepped = true;
         probe.washout(&out);
         let (cue_pose, felt) = (*out.pose(), *out.felt());
         if !cue_pose.is_finite() || !felt.specific_force_mps2.iter().all(|v| v.is_finite()) {
@@ -722,6 +732,7 @@ impl<C: Cueing> Engine<C> {
     /// The washout back to rest; the felt cue's history is no longer its own.
     fn reset_cueing(&mut self) {
         self.cueing.reset();
+        self.cueing_stepped = false;
         self.cue_run = 0;
     }
 

@@ -157,53 +157,73 @@ fn peak_rate(rates: &[[f64; 3]]) -> f64 {
 fn a_teleport_is_faded_out_and_back_in_never_cued() {
     let run = |detect: bool| {
         let mut p = params();
-        // On motiond-1: with the default motiond-2 the second after the detected jump peaks
-        // at 2.75°/s against 0.84°/s flying (its washout's states wind back in over the
-        // fade-in), past this test's 1.2 × bound; found at the preset change, left open.
-        p.washout = motiond_core::washout::WashoutParams::motiond_1();
         if !detect {
             p.host_watchdog.attitude_jump_deg = 180.0;
             p.host_watchdog.force_spike_g = 30.0;
             p.host_watchdog.rate_spike_radps = 20.0;
         }
+        let fade_s = p.host_watchdog.fade_s;
         let mut rig = Rig::new(p, 60.0);
         let t_jump = 20.0;
         let mut host = reset_at(t_jump);
         rig.engage(&mut host);
         let mut before = Vec::new();
         let mut after = Vec::new();
+        let mut back = Vec::new();
         let mut gains = Vec::new();
+        let mut at_jump = None;
+        let mut off_neutral = 0.0f64;
         while rig.t() < t_jump + 8.0 {
             let r = rig.step(&mut host);
             let t = rig.t();
+            let pose = rig.engine.snapshot(Default::default(), 0, 0, 0).pose_cmd;
             if t > t_jump - 4.0 && t < t_jump {
                 before.push(r);
             } else if t >= t_jump && t < t_jump + 1.0 {
+                at_jump.get_or_insert(pose);
                 after.push(r);
+            } else if t >= t_jump + 2.0 {
+                // Faded in again on a host at rest on the runway.
+                back.push(r);
+                let a = [pose.psi, pose.theta, pose.phi];
+                off_neutral = a.iter().fold(off_neutral, |m, v| m.max(v.abs()));
             }
             gains.push((t, rig.engine.snapshot(Default::default(), 0, 0, 0).cue_gain));
         }
         let events = rig.engine.host_events().counts();
-        (peak_rate(&before), peak_rate(&after), gains, events)
+        let tilt = at_jump.map_or(f64::NAN, |p| p.psi.abs().max(p.theta.abs()).max(p.phi.abs()));
+        let fade_rate = 1.875 / fade_s * tilt;
+        let flight = (peak_rate(&before), peak_rate(&after), peak_rate(&back));
+        (flight, fade_rate, off_neutral, gains, events)
     };
-    let (flying, faded, gains, events) = run(true);
-    let (_, cued, _, none) = run(false);
+    let ((flying, faded, back), fade_rate, off_neutral, gains, events) = run(true);
+    let ((_, cued, _), _, _, _, none) = run(false);
     println!(
-        "peak felt rate: flying {:.2}°/s, the second after the teleport {:.2}°/s faded, \
-         {:.2}°/s undetected",
+        "peak felt rate: flying {:.2}°/s, the second after the teleport {:.2}°/s faded (the \
+         fade of the attitude alone {:.2}°/s), {:.2}°/s undetected; faded back in \
+         {:.3}°/s, {:.4}° from neutral",
         flying.to_degrees(),
         faded.to_degrees(),
-        cued.to_degrees()
+        fade_rate.to_degrees(),
+        cued.to_degrees(),
+        back.to_degrees(),
+        off_neutral.to_degrees()
     );
     assert_eq!(events.jumps, 1, "{events:?}");
     assert_eq!(none.total(), 0);
     // Undetected, the crash is cued; detected, the second after it moves the cab no faster
-    // than the flight before it did.
-    assert!(cued > 3.0 * flying.max(1f64.to_radians()), "{cued}");
+    // than the flight before it did plus the fade's own rate of where the cab was (the
+    // min-jerk gain's peak slope 1.875 / fade_s times the attitude at the jump).
+    assert!(cued > 3.0 * (flying + fade_rate), "{cued}");
     assert!(
-        faded <= flying.max(1f64.to_radians()) * 1.2,
-        "{faded} vs {flying}"
+        faded <= 1.2 * (flying.max(1f64.to_radians()) + fade_rate),
+        "{faded} vs {flying} + {fade_rate}"
     );
+    // Back in from a washout at rest: the host is at rest on the runway, so is the cab
+    // (before the washout was reset on the fade-in it wound its old yaw and heave back in:
+    // 4° and 3°/s of yaw with the host at rest).
+    assert!(back < 0.05f64.to_radians(), "{}", back.to_degrees());
+    assert!(off_neutral < 0.01f64.to_radians(), "{}", off_neutral.to_degrees());
     // The gain: down to 0 over the 2 s fade (the washout reset there), back up once it is
     // at 0 and the host has sent 1 s of normal samples, over the 2 s fade.
     let at = |t: f64| {
