@@ -113,9 +113,16 @@ fn writes_the_documented_columns_one_row_per_step_and_identical_bytes_twice() {
     ok(&replay(&input, &d, &["--diagnostics"]));
     let diag = std::fs::read_to_string(&d).unwrap();
     let dh: Vec<&str> = diag.lines().next().unwrap().split(',').collect();
-    assert_eq!(dh.len(), 50);
+    assert_eq!(dh.len(), 52);
     for col in ["xb_neg", "zb_pos", "xdot", "phidot", "xddot", "zddot"] {
         assert!(dh.contains(&col), "missing {col}");
+    }
+    // The feasibility stage's flags close the row: 0/1, and no fallback on this flight.
+    assert_eq!(&dh[50..], &["feasibility", "fallback"]);
+    for line in diag.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert!(matches!(f[50], "0" | "1"), "{line}");
+        assert_eq!(f[51], "0", "{line}");
     }
     let standard_of = |line: &str| -> Vec<String> {
         let f: Vec<&str> = line.split(',').collect();

@@ -191,7 +191,9 @@ fn a_teleport_is_faded_out_and_back_in_never_cued() {
             gains.push((t, rig.engine.snapshot(Default::default(), 0, 0, 0).cue_gain));
         }
         let events = rig.engine.host_events().counts();
-        let tilt = at_jump.map_or(f64::NAN, |p| p.psi.abs().max(p.theta.abs()).max(p.phi.abs()));
+        let tilt = at_jump.map_or(f64::NAN, |p| {
+            p.psi.abs().max(p.theta.abs()).max(p.phi.abs())
+        });
         let fade_rate = 1.875 / fade_s * tilt;
         let flight = (peak_rate(&before), peak_rate(&after), peak_rate(&back));
         (flight, fade_rate, off_neutral, gains, events)
@@ -223,7 +225,11 @@ fn a_teleport_is_faded_out_and_back_in_never_cued() {
     // (before the washout was reset on the fade-in it wound its old yaw and heave back in:
     // 4° and 3°/s of yaw with the host at rest).
     assert!(back < 0.05f64.to_radians(), "{}", back.to_degrees());
-    assert!(off_neutral < 0.01f64.to_radians(), "{}", off_neutral.to_degrees());
+    assert!(
+        off_neutral < 0.01f64.to_radians(),
+        "{}",
+        off_neutral.to_degrees()
+    );
     // The gain: down to 0 over the 2 s fade (the washout reset there), back up once it is
     // at 0 and the host has sent 1 s of normal samples, over the 2 s fade.
     let at = |t: f64| {

@@ -5,7 +5,7 @@
 //! predicted limits, lead, actuator lengths, felt cue), the supervisor and the limiter — in
 //! simulated time against an ideal base ([`motiond_sim::Rig`] with [`IdealBase`]): engaged
 //! before the first sample, at a fixed rate, the input held between samples. Each step
-//! writes one row of the washout's output ([`crate::flight::writer`]: 35 columns, 50 with
+//! writes one row of the washout's output ([`crate::flight::writer`]: 35 columns, 52 with
 //! `--diagnostics`), as the engine's probe sees it. Deterministic: identical bytes on every
 //! run. `--summary` prints the fidelity table, `--summary --json` the same as JSON.
 //! By default the seed's trim option runs first (the engine's hold mode on the first sample
@@ -18,8 +18,8 @@
 //! formats the batch itself and sends it as bytes. Formatting is a pure function of the row,
 //! so the bytes are those of a single-threaded run whichever thread formats.
 //!
-//! `--params FILE`: a TOML file of `WashoutParams` fields (partial allowed; the rest are
-//! Table V), e.g. `limit_factor = [2.0, 2.0, 3.0]` or `[low_pass_x] xi = 0.7`; an optional
+//! `--params FILE`: a TOML file of `WashoutParams` fields (partial allowed; the rest come
+//! from the preset the file names with `preset = "…"`, else the default preset), e.g. `limit_factor = [2.0, 2.0, 3.0]` or `[low_pass_x] xi = 0.7`; an optional
 //! `[centroid]` table sets `pilot_from_cg_m` and `centroid_from_pilot_m` (default zeros).
 
 use std::fs::{File, OpenOptions};
@@ -52,7 +52,8 @@ pub struct Options {
     pub output: PathBuf,
     /// Engine rate, Hz.
     pub rate_hz: f64,
-    /// TOML file of washout parameters (partial; the rest are Table V).
+    /// TOML file of washout parameters (partial; the rest from the preset it names, else the
+    /// default preset).
     pub params: Option<PathBuf>,
     /// Print the fidelity summary.
     pub summary: bool,
@@ -588,7 +589,7 @@ fn header_and_first_row(text: &[u8]) -> &[u8] {
     }
 }
 
-/// Parse a `--params` TOML: Table V overlaid with the file's entries (tables merge
+/// Parse a `--params` TOML: its preset (else the default) overlaid with the file's entries (tables merge
 /// recursively); an optional `[centroid]` table gives the centroid offsets.
 pub fn load_params(path: &Path) -> anyhow::Result<(WashoutParams, CentroidOffsets)> {
     let text =

@@ -18,7 +18,8 @@ pub struct Args {
     /// Pipeline rate, Hz.
     #[arg(long, default_value_t = 500.0)]
     pub rate: f64,
-    /// TOML file of washout parameters (partial; the rest are Table V).
+    /// TOML file of washout parameters (partial; the rest from the preset it names, else the
+    /// default preset).
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Print the fidelity summary (input at the centroid vs felt cue, excursions).
@@ -27,8 +28,10 @@ pub struct Args {
     /// With --summary: print it as JSON keyed by channel.
     #[arg(long, requires = "summary")]
     pub json: bool,
-    /// Also write the diagnostic columns: the limits braking used (`xb_neg … zb_pos`) and
-    /// the commanded rates and accelerations (`xdot … phidot`, `xddot … zddot`).
+    /// Also write the diagnostic columns: the limits braking used (`xb_neg … zb_pos`), the
+    /// commanded rates and accelerations (`xdot … phidot`, `xddot … zddot`) and the
+    /// feasibility stage's flags (`feasibility`: it scaled the step; `fallback`: legs set one
+    /// by one).
     #[arg(long)]
     pub diagnostics: bool,
     /// Start from neutral instead of using the seed's trim option (hold-mode iteration of

@@ -4,9 +4,11 @@
 //! the commanded pose `x,y,z,psi,theta,phi`; `l1..l6`; the felt cue
 //! `fx_felt,fy_felt,fz_felt,p_felt,q_felt,r_felt`; Appendix A's predicted limits
 //! `xl_neg,xl_pos,yl_neg,yl_pos,zl_neg,zl_pos`; braking flags `brake_x,brake_y,brake_z` and
-//! `limited` (0/1): 35 columns ([`Columns::Standard`]). [`Columns::Diagnostics`] adds 15:
+//! `limited` (0/1): 35 columns ([`Columns::Standard`]). [`Columns::Diagnostics`] adds 17:
 //! the limits braking used `xb_neg … zb_pos` (before the flags), and after them the commanded
-//! rates `xdot,ydot,zdot,psidot,thetadot,phidot` and accelerations `xddot,yddot,zddot`.
+//! rates `xdot,ydot,zdot,psidot,thetadot,phidot`, accelerations `xddot,yddot,zddot` and two
+//! flags of the feasibility stage (0/1): `feasibility` (it scaled the step) and `fallback`
+//! (it found no scaled step and set the legs one by one: a defect if it ever shows up).
 //!
 //! Numbers are written in fixed point with 9 decimals (1 nm, 1 nrad, 1 nm/s²), trailing
 //! zeros trimmed (`0.3888132`, `-9.788368`, `0`), rounded exactly as `format!("{v:.9}")`;
@@ -27,12 +29,59 @@ use motiond_core::pipeline::PipelineOutput;
 use number::{write_fixed9, MAX_LEN};
 
 /// Every column, in the order of [`Columns::Diagnostics`].
-pub const RECORD_COLUMNS: [&str; 50] = [
-    "t", "fxc", "fyc", "fzc", "p", "q", "r", "x", "y", "z", "psi", "theta", "phi", "l1", "l2",
-    "l3", "l4", "l5", "l6", "fx_felt", "fy_felt", "fz_felt", "p_felt", "q_felt", "r_felt",
-    "xl_neg", "xl_pos", "yl_neg", "yl_pos", "zl_neg", "zl_pos", "xb_neg", "xb_pos", "yb_neg",
-    "yb_pos", "zb_neg", "zb_pos", "brake_x", "brake_y", "brake_z", "limited", "xdot", "ydot",
-    "zdot", "psidot", "thetadot", "phidot", "xddot", "yddot", "zddot",
+pub const RECORD_COLUMNS: [&str; 52] = [
+    "t",
+    "fxc",
+    "fyc",
+    "fzc",
+    "p",
+    "q",
+    "r",
+    "x",
+    "y",
+    "z",
+    "psi",
+    "theta",
+    "phi",
+    "l1",
+    "l2",
+    "l3",
+    "l4",
+    "l5",
+    "l6",
+    "fx_felt",
+    "fy_felt",
+    "fz_felt",
+    "p_felt",
+    "q_felt",
+    "r_felt",
+    "xl_neg",
+    "xl_pos",
+    "yl_neg",
+    "yl_pos",
+    "zl_neg",
+    "zl_pos",
+    "xb_neg",
+    "xb_pos",
+    "yb_neg",
+    "yb_pos",
+    "zb_neg",
+    "zb_pos",
+    "brake_x",
+    "brake_y",
+    "brake_z",
+    "limited",
+    "xdot",
+    "ydot",
+    "zdot",
+    "psidot",
+    "thetadot",
+    "phidot",
+    "xddot",
+    "yddot",
+    "zddot",
+    "feasibility",
+    "fallback",
 ];
 
 /// Numbers before the flags: `t` … `zb_pos`.
@@ -43,12 +92,14 @@ const HEAD_STANDARD: usize = 31;
 const FLAGS: usize = 4;
 /// Numbers after the flags: `xdot` … `zddot`.
 const TAIL: usize = 9;
+/// Flags after those numbers: `feasibility, fallback`.
+const TAIL_FLAGS: usize = 2;
 
 /// Output buffer size, bytes.
 pub const BUF_CAP: usize = 1 << 18;
 
 /// Longest row: every number at its longest, a comma each, the flags, the newline.
-const ROW_MAX: usize = (HEAD + TAIL) * (MAX_LEN + 1) + FLAGS * 2 + 1;
+const ROW_MAX: usize = (HEAD + TAIL) * (MAX_LEN + 1) + (FLAGS + TAIL_FLAGS) * 2 + 1;
 
 /// Which columns a record has.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -56,7 +107,8 @@ pub enum Columns {
     /// The input, pose, lengths, felt cue, predicted limits and flags (35 columns).
     #[default]
     Standard,
-    /// Also the braking limits and the commanded rates and accelerations (50 columns).
+    /// Also the braking limits, the commanded rates and accelerations and the feasibility
+    /// stage's flags (52 columns).
     Diagnostics,
 }
 
@@ -88,6 +140,7 @@ pub struct RecordRow {
     head: [f64; HEAD],
     flags: [bool; FLAGS],
     tail: [f64; TAIL],
+    tail_flags: [bool; TAIL_FLAGS],
 }
 
 impl RecordRow {
@@ -119,6 +172,7 @@ impl RecordRow {
             head,
             flags: [bx, by, bz, o.flags.limited()],
             tail,
+            tail_flags: [o.flags.feasibility, o.flags.feasibility_fallback],
         }
     }
 }
@@ -160,6 +214,17 @@ fn put_number(buf: &mut [u8], at: usize, v: f64, field: &mut Field) -> usize {
     }
     field.at = at;
     at + field.len
+}
+
+/// Write `,0` or `,1` per flag at `buf[at..]`; returns the new end.
+#[inline(always)]
+fn put_flags(buf: &mut [u8], mut at: usize, flags: &[bool]) -> usize {
+    for &b in flags {
+        buf[at] = b',';
+        buf[at + 1] = if b { b'1' } else { b'0' };
+        at += 2;
+    }
+    at
 }
 
 /// Formats rows into a growing byte buffer (reused after [`RowFormatter::clear`]), so that
@@ -204,16 +269,13 @@ impl RowFormatter {
             buf[at] = b',';
             at = put_number(buf, at + 1, v, field);
         }
-        for &b in &row.flags {
-            buf[at] = b',';
-            buf[at + 1] = if b { b'1' } else { b'0' };
-            at += 2;
-        }
+        at = put_flags(buf, at, &row.flags);
         if self.columns == Columns::Diagnostics {
             for (&v, field) in row.tail.iter().zip(tail_fields) {
                 buf[at] = b',';
                 at = put_number(buf, at + 1, v, field);
             }
+            at = put_flags(buf, at, &row.tail_flags);
         }
         buf[at] = b'\n';
         self.len = at + 1;
@@ -310,7 +372,7 @@ mod tests {
         assert_eq!(&row[30..], &["0.762", "0", "1", "0", "0"]);
         assert_eq!(row[13], "3.25");
         assert!(!header.contains(&"xb_neg") && !header.contains(&"xddot"));
-        assert_eq!(Columns::Diagnostics.names().len(), 50);
+        assert_eq!(Columns::Diagnostics.names().len(), 52);
     }
 
     #[test]
@@ -334,6 +396,7 @@ mod tests {
             ..PipelineOutput::default()
         };
         o.flags.braking = [true, false, true];
+        o.flags.feasibility = true;
         let mut w = RecordWriter::new(Vec::new(), Columns::Diagnostics).unwrap();
         w.write_record(&RecordRow::new(75.0083, &o)).unwrap();
         let text = String::from_utf8(w.finish().unwrap()).unwrap();
@@ -351,8 +414,10 @@ mod tests {
                 "10000000000.0"
             ]
         );
-        assert_eq!(&row[37..41], &["1", "0", "1", "0"]);
-        assert_eq!(&row[47..], &["-0.000000002", "0.000976562", "0.3"]);
+        // `limited` counts the feasibility stage.
+        assert_eq!(&row[37..41], &["1", "0", "1", "1"]);
+        assert_eq!(&row[47..50], &["-0.000000002", "0.000976562", "0.3"]);
+        assert_eq!(&row[50..], &["1", "0"]);
     }
 
     #[test]
