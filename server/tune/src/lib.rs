@@ -16,6 +16,7 @@
 
 pub mod evaluate;
 pub mod objective;
+pub mod omct;
 pub mod report;
 pub mod space;
 
@@ -51,6 +52,11 @@ use space::Param;
         "Defaults w_c = 1, a = 0.5 (nrms), b = 2 (gain), g₀ = 0.5 (gain_target), h = 2 (goal),\n",
         "d = 1 (false_cue);\n",
         "set them with --weight, e.g. --weight fy=2,gain=3.\n",
+        "Off by default: --weight range=e adds e·(mean range excess past 1 m/s², 3°/s);\n",
+        "--weight omct=e_o adds e_o·P, P the mean shortfall of a short OMCT of each\n",
+        "candidate (direct pitch-rate and roll-rate tests at 1.585, 2.512, 3.981, 6.310,\n",
+        "10 rad/s; per point max(0, 0.4 − G)/0.4 + max(0, |φ| − 60°)/120°, G and φ the\n",
+        "gain and phase of felt on aircraft rate), ≈ +40 % time per evaluation.\n",
         "Hard constraints: a candidate whose replay of any flight passes a limit (stroke, Table I\n",
         "velocity/acceleration/angles, the daemon's output limiter acting, the feasibility stage's\n",
         "fallback, the tilt-rate limit) or whose parameters fail validation is rejected.\n",
@@ -91,7 +97,7 @@ pub struct Args {
     #[arg(long)]
     pub list: bool,
     /// Objective weights, NAME=VALUE: a channel (fx fy fz p q r), nrms, gain, gain_target,
-    /// goal, false_cue. Repeat or separate with commas.
+    /// goal, false_cue, range, omct. Repeat or separate with commas.
     #[arg(long = "weight", value_name = "NAME=VALUE")]
     pub weights: Vec<String>,
     /// Tune only these parameters (a name from --list, or a group such as `low_pass_x`);
@@ -133,6 +139,8 @@ pub enum TuneError {
     Params(#[from] motiond_core::washout::ParamsError),
     #[error("the engine: {0}")]
     Replay(#[from] motiond_tools::replay::ReplayError),
+    #[error("the OMCT term: {0}")]
+    Omct(#[from] motiond_analysis::OmctError),
     #[error(
         "no candidate (the start included) kept every flight inside the limits; nothing written"
     )]
@@ -199,6 +207,8 @@ pub struct Tuned {
     pub seed: u64,
     pub interrupted: bool,
     pub flights: Vec<FlightResult>,
+    /// The OMCT term's points at the start and tuned (only with `--weight omct=e_o > 0`).
+    pub omct: Option<(omct::Score, omct::Score)>,
 }
 
 /// The Ctrl-C flag (one handler per process; each run clears it).
@@ -364,6 +374,47 @@ fn read_flights(paths: &[PathBuf]) -> Result<Vec<Flight>, TuneError> {
         .collect()
 }
 
+/// One job's evaluator, and its OMCT probe when the OMCT term is weighted.
+pub struct Job {
+    pub evaluator: Evaluator,
+    pub probe: Option<omct::Probe>,
+}
+
+impl Job {
+    /// A job on `problem`'s base, its buffers sized for `max_steps`.
+    pub fn new(problem: &Problem, max_steps: usize) -> Result<Job, TuneError> {
+        Ok(Job {
+            evaluator: Evaluator::new(&problem.base, max_steps)?,
+            probe: if problem.weights.omct > 0.0 {
+                Some(omct::Probe::new(&problem.base.engine)?)
+            } else {
+                None
+            },
+        })
+    }
+
+    /// `params` scored on `flights` (delays skipped), the OMCT term added when the job has a
+    /// probe and the candidate is accepted; a failed OMCT is [`objective::INVALID`].
+    pub fn score(
+        &mut self,
+        params: &WashoutParams,
+        flights: &[Flight],
+        weights: &Weights,
+        stop: &AtomicBool,
+    ) -> f64 {
+        let j = score(&mut self.evaluator, params, flights, weights, stop);
+        match self.probe.as_mut() {
+            Some(probe) if j < objective::REJECTED && !stop.load(Ordering::Relaxed) => {
+                match probe.score(params) {
+                    Ok(s) => objective::with_omct(j, s.penalty, weights),
+                    Err(_) => objective::INVALID,
+                }
+            }
+            _ => j,
+        }
+    }
+}
+
 /// Score `params` on `flights` with one evaluator (delays skipped).
 fn score(
     ev: &mut Evaluator,
@@ -493,8 +544,8 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
         .map(|f| f.steps(rate))
         .max()
         .unwrap_or(0);
-    let evaluators: Vec<Mutex<Evaluator>> = (0..jobs)
-        .map(|_| Evaluator::new(&problem.base, max_steps).map(Mutex::new))
+    let evaluators: Vec<Mutex<Job>> = (0..jobs)
+        .map(|_| Job::new(problem, max_steps).map(Mutex::new))
         .collect::<Result<_, _>>()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
@@ -508,6 +559,17 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
         .map(|(_, _, s)| s.clone())
         .collect();
     let objective_before = objective::objective(&training_before, &problem.weights);
+    let omct_before = match evaluators.first().map(Mutex::lock) {
+        Some(Ok(mut job)) => match job.probe.as_mut() {
+            Some(p) => Some(p.score(&problem.start)?),
+            None => None,
+        },
+        _ => None,
+    };
+    let objective_before = match &omct_before {
+        Some(s) => objective::with_omct(objective_before, s.penalty, &problem.weights),
+        None => objective_before,
+    };
 
     let progress = Progress::new(started, args.evaluations, args.quiet);
     let stop = AtomicBool::new(false);
@@ -519,7 +581,7 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
         } else {
             let slot = rayon::current_thread_index().unwrap_or(0) % evaluators.len();
             match evaluators[slot].lock() {
-                Ok(mut ev) => score(&mut ev, &params, &problem.training, &problem.weights, &stop),
+                Ok(mut job) => job.score(&params, &problem.training, &problem.weights, &stop),
                 Err(_) => objective::INVALID,
             }
         };
@@ -549,7 +611,7 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
     stop.store(true, Ordering::SeqCst);
     progress.bar.finish_and_clear();
     drop(cmaes);
-    finish(
+    let mut tuned = finish(
         problem,
         args,
         jobs,
@@ -557,7 +619,13 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
         objective_before,
         searched,
         &progress,
-    )
+    )?;
+    if let (Some(before), Some(Ok(mut job))) = (omct_before, evaluators.first().map(Mutex::lock)) {
+        if let Some(p) = job.probe.as_mut() {
+            tuned.omct = Some((before, p.score(&tuned.params)?));
+        }
+    }
+    Ok(tuned)
 }
 
 /// Run generations until the evaluations are spent, CMA-ES terminates or Ctrl-C.
@@ -641,6 +709,7 @@ fn finish(
         seed: args.seed,
         interrupted: searched.interrupted,
         flights,
+        omct: None,
     })
 }
 

@@ -21,7 +21,15 @@
 //!   over every flight and channel (`n` pairs), `x_fc` how far the felt cue leaves the
 //!   aircraft's range on that axis (`range_excess` of the fidelity summary: a one-step spike
 //!   of the feasibility stage counts), `x*_c` the allowance of issue 12 (1 m/s², 3°/s);
-//! - defaults `w_c = 1`, `a = 0.5`, `b = 2`, `g₀ = 0.5`, `h = 2`, `d = 1`, `e = 0`.
+//! - the OMCT term (off by default, `e_o = 0`): `+ e_o · P`, `P` the mean shortfall of a short
+//!   Objective Motion Cueing Test of the candidate ([`crate::omct`]): the direct pitch-rate
+//!   and roll-rate tests at 1.585, 2.512, 3.981, 6.310 and 10 rad/s, each point counting
+//!   `max(0, G₀ − G)/G₀ + max(0, |φ| − φ₀)/(180° − φ₀)` with `G₀ = 0.4`, `φ₀ = 60°` (1 for a
+//!   missing cue, 2 for no cue or one in anti-phase). Time-domain fidelity on the flights
+//!   never sees a notch in the rotational response there; this term does. Added by
+//!   [`with_omct`], only to an accepted candidate;
+//! - defaults `w_c = 1`, `a = 0.5`, `b = 2`, `g₀ = 0.5`, `h = 2`, `d = 1`, `e = 0`,
+//!   `e_o = 0`.
 //!
 //! A candidate is **rejected** (a hard constraint, not a penalty) when any replay has a step
 //! past a limit: stroke, Table I velocity, acceleration and angles, the daemon's output
@@ -67,8 +75,11 @@ pub const FORMULA: &str =
 and without (N); ρ correlation, nrms = RMS(felt − aircraft)/σ(aircraft), G least-squares gain \
 of felt on aircraft, ρ* the correlation goal (fx 0.75, fy 0.5, fz 0.3, p q r 0.75), σ_ref \
 0.3 m/s² and 1°/s; with `--weight range=e` also + e·mean over flights × channels of \
-max(0, x − x*)/x*, x how far the felt cue leaves the aircraft's range, x* 1 m/s² and 3°/s; a \
-candidate past any limit on any flight is rejected";
+max(0, x − x*)/x*, x how far the felt cue leaves the aircraft's range, x* 1 m/s² and 3°/s; \
+with `--weight omct=e_o` also + e_o·P, P the mean over a short OMCT's direct pitch-rate and \
+roll-rate tests at 1.585, 2.512, 3.981, 6.310, 10 rad/s of max(0, G₀ − G)/G₀ + \
+max(0, |φ| − φ₀)/(180° − φ₀), G₀ 0.4, φ₀ 60°; a candidate past any limit on any flight is \
+rejected";
 
 /// The weights of the objective.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -87,6 +98,8 @@ pub struct Weights {
     pub false_cue: f64,
     /// `e` (0: off).
     pub range: f64,
+    /// `e_o`, the OMCT term's weight (0: off, and no OMCT is run).
+    pub omct: f64,
 }
 
 impl Default for Weights {
@@ -99,14 +112,15 @@ impl Default for Weights {
             goal: 2.0,
             false_cue: 1.0,
             range: 0.0,
+            omct: 0.0,
         }
     }
 }
 
 impl Weights {
     /// Apply `NAME=VALUE` settings: a channel name (`fx … r`) sets `w_c`; `nrms`, `gain`,
-    /// `gain_target`, `goal`, `false_cue` set `a`, `b`, `g₀`, `h`, `d`. An error names the
-    /// bad setting.
+    /// `gain_target`, `goal`, `false_cue`, `range`, `omct` set `a`, `b`, `g₀`, `h`, `d`, `e`,
+    /// `e_o`. An error names the bad setting.
     pub fn apply(&mut self, settings: &[String]) -> Result<(), String> {
         for s in settings.iter().flat_map(|s| s.split(',')) {
             let s = s.trim();
@@ -130,12 +144,13 @@ impl Weights {
                 "goal" => self.goal = value,
                 "false_cue" => self.false_cue = value,
                 "range" => self.range = value,
+                "omct" => self.omct = value,
                 _ => match CHANNELS.iter().position(|c| *c == name) {
                     Some(k) => self.channel[k] = value,
                     None => {
                         return Err(format!(
                             "`{name}`: unknown weight (channels {}; nrms, gain, gain_target, \
-                             goal, false_cue, range)",
+                             goal, false_cue, range, omct)",
                             CHANNELS.join(", ")
                         ))
                     }
@@ -208,6 +223,21 @@ pub fn objective(summaries: &[Summary], w: &Weights) -> f64 {
     }
 }
 
+/// `j` with the OMCT term `e_o · penalty` added: only when the term is weighted and `j` is
+/// an accepted candidate's (so `e_o = 0` returns `j` bit for bit, and a rejected
+/// candidate's value is kept). A non-finite sum is [`REJECTED`].
+pub fn with_omct(j: f64, penalty: f64, w: &Weights) -> f64 {
+    if !(w.omct > 0.0 && j < REJECTED) {
+        return j;
+    }
+    let j = j + w.omct * penalty;
+    if j.is_finite() {
+        j
+    } else {
+        REJECTED
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -259,6 +289,33 @@ mod tests {
     }
 
     #[test]
+    fn the_omct_term_adds_its_weighted_penalty_to_accepted_candidates_only() {
+        let s = bundled_summary();
+        let off = Weights::default();
+        let on = Weights {
+            omct: 3.0,
+            ..Weights::default()
+        };
+        let j0 = objective(std::slice::from_ref(&s), &off);
+        assert!(j0 < REJECTED, "{j0}");
+        // e_o = 0: the objective bit for bit, whatever the penalty.
+        for p in [0.0, 0.37, 2.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(with_omct(j0, p, &off).to_bits(), j0.to_bits(), "P {p}");
+        }
+        // The term does not touch the flights' part: the objective is the same with e_o set.
+        assert_eq!(
+            objective(std::slice::from_ref(&s), &on).to_bits(),
+            j0.to_bits()
+        );
+        assert!((with_omct(j0, 0.25, &on) - (j0 + 0.75)).abs() < 1e-12);
+        assert_eq!(with_omct(j0, 0.0, &on), j0);
+        // A rejected or invalid candidate keeps its value; a non-finite sum is rejected.
+        assert_eq!(with_omct(REJECTED + 1.5, 0.25, &on), REJECTED + 1.5);
+        assert_eq!(with_omct(INVALID, 0.25, &on), INVALID);
+        assert_eq!(with_omct(j0, f64::NAN, &on), REJECTED);
+    }
+
+    #[test]
     fn weights_parse_and_reject_unknown_names() {
         let mut w = Weights::default();
         w.apply(&["fy=2".into(), "q=0.5,gain=3".into()]).unwrap();
@@ -270,5 +327,9 @@ mod tests {
         assert!(w.apply(&["fx=nan".into()]).is_err());
         w.apply(&["range=2".into()]).unwrap();
         assert_eq!(w.range, 2.0);
+        assert_eq!(Weights::default().omct, 0.0, "off by default");
+        w.apply(&["omct=1.5".into()]).unwrap();
+        assert_eq!(w.omct, 1.5);
+        assert!(w.apply(&["omct=-1".into()]).is_err());
     }
 }

@@ -93,6 +93,36 @@ pub fn fidelity_table(t: &Tuned, prefix: &str) -> String {
     s
 }
 
+/// The OMCT term's points before and after (with `--weight omct=e_o > 0`): gain and phase
+/// per point, and the penalty `P`; empty without the term.
+pub fn omct_table(t: &Tuned, prefix: &str) -> String {
+    let mut s = String::new();
+    let Some((before, after)) = &t.omct else {
+        return s;
+    };
+    let _ = writeln!(
+        s,
+        "{prefix}OMCT term (gain/phase °, felt on aircraft rate): P {:.4} before, {:.4} after",
+        before.penalty, after.penalty
+    );
+    let _ = writeln!(
+        s,
+        "{prefix}{:<8}{:>10}{:>16}{:>16}",
+        "test", "ω rad/s", "before", "after"
+    );
+    for (b, a) in before.points.iter().zip(&after.points) {
+        let _ = writeln!(
+            s,
+            "{prefix}{:<8}{:>10.3}{:>16}{:>16}",
+            b.test.name(),
+            b.frequency_radps,
+            format!("{:.3}/{:+.1}", b.gain, b.phase_deg),
+            format!("{:.3}/{:+.1}", a.gain, a.phase_deg)
+        );
+    }
+    s
+}
+
 /// The summary printed after a run (without --json).
 pub fn print_table(out: &mut impl Write, p: &Problem, t: &Tuned) -> std::io::Result<()> {
     writeln!(
@@ -111,7 +141,8 @@ pub fn print_table(out: &mut impl Write, p: &Problem, t: &Tuned) -> std::io::Res
         "objective J: {:.4} at the start ({}), {:.4} tuned",
         t.objective_before, p.start_name, t.objective_after
     )?;
-    write!(out, "{}", fidelity_table(t, ""))
+    write!(out, "{}", fidelity_table(t, ""))?;
+    write!(out, "{}", omct_table(t, ""))
 }
 
 /// The command line that reproduces the run.
@@ -175,8 +206,19 @@ pub fn toml_document(p: &Problem, t: &Tuned, args: &Args) -> Result<String, toml
     let _ = writeln!(
         s,
         "# weights: channels fx fy fz p q r = {:?}; a (nrms) {}, b (gain) {}, g0 {}, h (goal) {}, \
-         d (false cue) {}, e (range) {}",
-        w.channel, w.nrms, w.gain, w.gain_target, w.goal, w.false_cue, w.range
+         d (false cue) {}, e (range) {}{}",
+        w.channel,
+        w.nrms,
+        w.gain,
+        w.gain_target,
+        w.goal,
+        w.false_cue,
+        w.range,
+        if w.omct > 0.0 {
+            format!(", e_o (omct) {}", w.omct)
+        } else {
+            String::new()
+        }
     );
     let _ = writeln!(
         s,
@@ -217,6 +259,7 @@ pub fn toml_document(p: &Problem, t: &Tuned, args: &Args) -> Result<String, toml
     let _ = writeln!(s, "#");
     let _ = writeln!(s, "# fidelity before → after:");
     s.push_str(&fidelity_table(t, "# "));
+    s.push_str(&omct_table(t, "# "));
     let _ = writeln!(s);
     let mut table = to_table(&t.params)?;
     let preset = table.remove("preset");
@@ -255,5 +298,9 @@ pub fn json_document(p: &Problem, t: &Tuned, args: &Args) -> serde_json::Value {
         "holdout": p.holdout.iter().map(|f| f.path.display().to_string()).collect::<Vec<_>>(),
         "washout": serde_json::to_value(t.params).unwrap_or(serde_json::Value::Null),
         "flights": t.flights,
+        "omct": t.omct.as_ref().map(|(before, after)| serde_json::json!({
+            "before": before,
+            "after": after,
+        })),
     })
 }

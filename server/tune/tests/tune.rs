@@ -169,3 +169,31 @@ fn a_run_is_deterministic_across_job_counts_and_its_toml_loads_back() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_omct_weight_of_zero_leaves_the_search_bit_for_bit_unchanged() {
+    let dir = scratch("omct0");
+    let flight = short_flight(&dir, "aileron.csv", 1440, 360);
+    let runs: Vec<String> = [(Vec::new(), "a.toml"), (vec!["omct=0".into()], "b.toml")]
+        .into_iter()
+        .map(|(weights, name)| {
+            let out = dir.join(name);
+            let mut a = args(vec![flight.clone()], &out);
+            a.weights = weights;
+            assert_eq!(motiond_tune::run(a).unwrap(), Outcome::Done);
+            std::fs::read_to_string(&out).unwrap()
+        })
+        .collect();
+    // The parameters, J before and after, the counts and the fidelity table: every line
+    // but the command's (which names the weight).
+    let body = |t: &str| -> Vec<String> {
+        t.lines()
+            .filter(|l| !l.starts_with("# command:"))
+            .map(str::to_owned)
+            .collect()
+    };
+    assert_eq!(body(&runs[0]), body(&runs[1]));
+    assert!(!runs[1].contains("OMCT term"), "{}", runs[1]);
+    assert!(runs[1].contains("# J: "), "{}", runs[1]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
