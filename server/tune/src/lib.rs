@@ -552,24 +552,7 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
         .build()
         .map_err(|e| TuneError::Internal(e.to_string()))?;
 
-    let before = fidelity(problem, &problem.start)?;
-    let training_before: Vec<Summary> = before
-        .iter()
-        .filter(|(_, r, _)| *r == "training")
-        .map(|(_, _, s)| s.clone())
-        .collect();
-    let objective_before = objective::objective(&training_before, &problem.weights);
-    let omct_before = match evaluators.first().map(Mutex::lock) {
-        Some(Ok(mut job)) => match job.probe.as_mut() {
-            Some(p) => Some(p.score(&problem.start)?),
-            None => None,
-        },
-        _ => None,
-    };
-    let objective_before = match &omct_before {
-        Some(s) => objective::with_omct(objective_before, s.penalty, &problem.weights),
-        None => objective_before,
-    };
+    let (before, objective_before, omct_before) = start_objective(problem, &evaluators)?;
 
     let progress = Progress::new(started, args.evaluations, args.quiet);
     let stop = AtomicBool::new(false);
@@ -620,12 +603,53 @@ pub fn search(problem: &Problem, args: &Args, interrupt: &AtomicBool) -> Result<
         searched,
         &progress,
     )?;
-    if let (Some(before), Some(Ok(mut job))) = (omct_before, evaluators.first().map(Mutex::lock)) {
-        if let Some(p) = job.probe.as_mut() {
-            tuned.omct = Some((before, p.score(&tuned.params)?));
-        }
+    if let Some(before) = omct_before {
+        tuned.omct = omct_score(&evaluators, &tuned.params)?.map(|after| (before, after));
     }
     Ok(tuned)
+}
+
+/// The start's fidelity on every flight, its objective (the OMCT term included when
+/// weighted) and its OMCT points.
+#[allow(clippy::type_complexity)]
+fn start_objective(
+    problem: &Problem,
+    jobs: &[Mutex<Job>],
+) -> Result<
+    (
+        Vec<(String, &'static str, Summary)>,
+        f64,
+        Option<omct::Score>,
+    ),
+    TuneError,
+> {
+    let before = fidelity(problem, &problem.start)?;
+    let training_before: Vec<Summary> = before
+        .iter()
+        .filter(|(_, r, _)| *r == "training")
+        .map(|(_, _, s)| s.clone())
+        .collect();
+    let j = objective::objective(&training_before, &problem.weights);
+    let omct_before = omct_score(jobs, &problem.start)?;
+    let j = omct_before
+        .as_ref()
+        .map_or(j, |s| objective::with_omct(j, s.penalty, &problem.weights));
+    Ok((before, j, omct_before))
+}
+
+/// The OMCT term's points of `params` on the first job's probe (`None` without the term).
+fn omct_score(
+    jobs: &[Mutex<Job>],
+    params: &WashoutParams,
+) -> Result<Option<omct::Score>, TuneError> {
+    match jobs.first().map(Mutex::lock) {
+        Some(Ok(mut job)) => match job.probe.as_mut() {
+            Some(p) => Ok(Some(p.score(params)?)),
+            None => Ok(None),
+        },
+        Some(Err(_)) => Err(TuneError::Internal("a job's lock is poisoned".into())),
+        None => Ok(None),
+    }
 }
 
 /// Run generations until the evaluations are spent, CMA-ES terminates or Ctrl-C.
