@@ -56,7 +56,7 @@ use space::Param;
         "--weight omct=e_o adds e_o·P, P the mean shortfall of a short OMCT of each\n",
         "candidate (direct pitch-rate and roll-rate tests at 1.585, 2.512, 3.981, 6.310,\n",
         "10 rad/s; per point max(0, 0.4 − G)/0.4 + max(0, |φ| − 60°)/120°, G and φ the\n",
-        "gain and phase of felt on aircraft rate), ≈ +40 % time per evaluation.\n",
+        "gain and phase of felt on aircraft rate), ≈ +13 % CPU per evaluation.\n",
         "Hard constraints: a candidate whose replay of any flight passes a limit (stroke, Table I\n",
         "velocity/acceleration/angles, the daemon's output limiter acting, the feasibility stage's\n",
         "fallback, the tilt-rate limit) or whose parameters fail validation is rejected.\n",

@@ -26,10 +26,16 @@
 //!
 //! Cost: 2 inputs × 5 frequencies, each ramped in over [`RAMP_PERIODS`] periods, settled
 //! over [`SETTLE_PERIODS`] and fitted over [`FIT_PERIODS`]: 58 s of simulated time per
-//! input, 58 000 engine steps with the felt chain at 500 Hz, about +40 % on an evaluation
-//! of the seven training flights of the default preset's command (measured: README "tune").
-//! The schedule's error against the full OMCT (`motiond omct`, which runs every point until
-//! its gain settles to 1e-3) is checked by the tests below. Each job owns one [`Probe`]; the
+//! input, 58 000 engine steps with the felt chain at 500 Hz for both: 67 ms of CPU against
+//! 521 ms for the seven training flights of the default preset's command, +13 % per
+//! candidate (`cargo run --release -p motiond-tune --example omct_cpu`).
+//!
+//! The short schedule against the full OMCT (`motiond omct`, which runs every point until
+//! its gain settles to 1e-3; the ignored test `schedule_against_the_full_omct` prints
+//! both): `motiond-2` the same to 1e-4 on every point (P 0.3955 both); `motiond-1` within
+//! 0.04 in gain at 3.981 rad/s pitch, 1e-4 elsewhere (P 0.111 against 0.123); Table V,
+//! whose x/y low-pass rings at 1 rad/s with ξ = 0.028, within 0.01 in gain and 7° in phase
+//! at 1.585 rad/s (P 0.214 against 0.203). Each job owns one [`Probe`]; the
 //! engine is built per candidate (its washout parameters are the candidate's), the felt
 //! chain and the limit monitor once; a step allocates nothing.
 
