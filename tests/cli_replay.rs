@@ -118,7 +118,7 @@ fn writes_the_documented_columns_one_row_per_step_and_identical_bytes_twice() {
         assert!(dh.contains(&col), "missing {col}");
     }
     // The feasibility stage's flags close the row: 0/1, and no fallback on this flight.
-    assert_eq!(&dh[50..], &["feasibility", "fallback"]);
+    assert_eq!(&dh[50..], &["scaled", "fallback"]);
     for line in diag.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         assert!(matches!(f[50], "0" | "1"), "{line}");

@@ -30,7 +30,7 @@ pub struct Args {
     pub json: bool,
     /// Also write the diagnostic columns: the limits braking used (`xb_neg … zb_pos`), the
     /// commanded rates and accelerations (`xdot … phidot`, `xddot … zddot`) and the
-    /// feasibility stage's flags (`feasibility`: it scaled the step; `fallback`: legs set one
+    /// feasibility stage's flags (`scaled`: it scaled the step; `fallback`: legs set one
     /// by one).
     #[arg(long)]
     pub diagnostics: bool,

@@ -7,7 +7,7 @@
 //! `limited` (0/1): 35 columns ([`Columns::Standard`]). [`Columns::Diagnostics`] adds 17:
 //! the limits braking used `xb_neg … zb_pos` (before the flags), and after them the commanded
 //! rates `xdot,ydot,zdot,psidot,thetadot,phidot`, accelerations `xddot,yddot,zddot` and two
-//! flags of the feasibility stage (0/1): `feasibility` (it scaled the step) and `fallback`
+//! flags of the feasibility stage (0/1): `scaled` (it scaled the step) and `fallback`
 //! (it found no scaled step and set the legs one by one: a defect if it ever shows up).
 //!
 //! Numbers are written in fixed point with 9 decimals (1 nm, 1 nrad, 1 nm/s²), trailing
@@ -30,58 +30,11 @@ use number::{write_fixed9, MAX_LEN};
 
 /// Every column, in the order of [`Columns::Diagnostics`].
 pub const RECORD_COLUMNS: [&str; 52] = [
-    "t",
-    "fxc",
-    "fyc",
-    "fzc",
-    "p",
-    "q",
-    "r",
-    "x",
-    "y",
-    "z",
-    "psi",
-    "theta",
-    "phi",
-    "l1",
-    "l2",
-    "l3",
-    "l4",
-    "l5",
-    "l6",
-    "fx_felt",
-    "fy_felt",
-    "fz_felt",
-    "p_felt",
-    "q_felt",
-    "r_felt",
-    "xl_neg",
-    "xl_pos",
-    "yl_neg",
-    "yl_pos",
-    "zl_neg",
-    "zl_pos",
-    "xb_neg",
-    "xb_pos",
-    "yb_neg",
-    "yb_pos",
-    "zb_neg",
-    "zb_pos",
-    "brake_x",
-    "brake_y",
-    "brake_z",
-    "limited",
-    "xdot",
-    "ydot",
-    "zdot",
-    "psidot",
-    "thetadot",
-    "phidot",
-    "xddot",
-    "yddot",
-    "zddot",
-    "feasibility",
-    "fallback",
+    "t", "fxc", "fyc", "fzc", "p", "q", "r", "x", "y", "z", "psi", "theta", "phi", "l1", "l2",
+    "l3", "l4", "l5", "l6", "fx_felt", "fy_felt", "fz_felt", "p_felt", "q_felt", "r_felt",
+    "xl_neg", "xl_pos", "yl_neg", "yl_pos", "zl_neg", "zl_pos", "xb_neg", "xb_pos", "yb_neg",
+    "yb_pos", "zb_neg", "zb_pos", "brake_x", "brake_y", "brake_z", "limited", "xdot", "ydot",
+    "zdot", "psidot", "thetadot", "phidot", "xddot", "yddot", "zddot", "scaled", "fallback",
 ];
 
 /// Numbers before the flags: `t` … `zb_pos`.
@@ -92,7 +45,7 @@ const HEAD_STANDARD: usize = 31;
 const FLAGS: usize = 4;
 /// Numbers after the flags: `xdot` … `zddot`.
 const TAIL: usize = 9;
-/// Flags after those numbers: `feasibility, fallback`.
+/// Flags after those numbers: `scaled, fallback` (the feasibility stage's).
 const TAIL_FLAGS: usize = 2;
 
 /// Output buffer size, bytes.
