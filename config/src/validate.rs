@@ -515,6 +515,11 @@ fn check_washout_values(p: &mut Problems, w: &WashoutParams) {
         "washout.brake_velocity_limit_mps",
         w.brake_velocity_limit_mps,
     );
+    p.non_negative("washout.brake_band_mps", w.brake_band_mps);
+    p.non_negative(
+        "washout.brake_boundary_accel_mps2",
+        w.brake_boundary_accel_mps2,
+    );
     p.positive("washout.trim_tau_mps", w.trim_tau_mps);
     p.positive("washout.trim_tolerance_mps2", w.trim_tolerance_mps2);
     p.positive("washout.rate_derivative_tau_s", w.rate_derivative_tau_s);

@@ -682,6 +682,8 @@ fn brake_axes(p: &WashoutParams, s: &StandardLimits) -> [BrakeAxis; 3] {
         boundary_velocity_cap: p.brake_velocity_limit_mps,
         hard_velocity_limit: s.velocity[k],
         limit_factor: p.limit_factor[k],
+        band: p.brake_band_mps,
+        boundary_accel: p.brake_boundary_accel_mps2,
     })
 }
 

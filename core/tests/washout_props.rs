@@ -187,8 +187,13 @@ proptest! {
         at_cg in any::<bool>(),
         all_legs in any::<bool>(),
         unit_lf in any::<bool>(),
+        smooth in any::<bool>(),
     ) {
         let mut params = params;
+        if smooth {
+            params.brake_band_mps = 0.05;
+            params.brake_boundary_accel_mps2 = 0.5;
+        }
         if all_legs {
             params.limit_prediction = LimitPrediction::AllLegs;
         }
@@ -215,7 +220,13 @@ proptest! {
         axis in 0usize..3,
         sign in prop_oneof![Just(-1.0), Just(1.0)],
         params in presets(),
+        smooth in any::<bool>(),
     ) {
+        let mut params = params;
+        if smooth {
+            params.brake_band_mps = 0.05;
+            params.brake_boundary_accel_mps2 = 0.5;
+        }
         let mut p = pipeline(params);
         let mut c = Checker::new(&p, params.tilt_rate_limit_radps);
         let mut s = AircraftState::level();

@@ -39,6 +39,28 @@
 //! - The acceleration limit is `min(ẍ_l of Table V, Table I)`: Table V's z̈_l = 0.8 g
 //!   exceeds Table I's 0.6 g, and the hardware limit wins.
 //!
+//! # Smooth braking (departure, opt-in; off in every preset)
+//! The seed's soft law keeps all of `ẍ_d` while braking, so the velocity settles at
+//! `ẋ_l + ẍ_d / C` above the boundary: a large demand (a take-off's tilt error, ≈ 2.4 m/s²
+//! with C = 2/s) runs into the hardware velocity limit (the acceleration drops to 0 in a
+//! step) and reaches the limit fast, where step 2 drops the outward demand at once (a step
+//! of `−ẍ_d`: a felt jolt the wrong way). Two parameters make it continuous:
+//! - `brake_band_mps = b > 0`: above the boundary the outward part of the demand fades out
+//!   over a velocity band, `ẍ_b = ẍ_d⁻ + s·ẍ_d⁺ − C (ẋ_d − v_l)`, `s = max(0, 1 − (ẋ_d −
+//!   v_l)/b)` (the positive side; mirrored). The law is continuous in the velocity and the
+//!   velocity stays within `b` of the boundary. At the limit, where step 2 drops the rest,
+//!   the step left is `s·ẍ_d⁺` instead of `ẍ_d`: `ẍ_d C b / (ẍ_d + C b)` once the velocity
+//!   has settled in the band (0.1 m/s² for 2.4 m/s², C = 2/s, b = 0.05 m/s), 0.36 m/s² for a
+//!   constant 3 m/s² push that reaches the limit before it settles (test), against 1.3 m/s²
+//!   with the seed's law.
+//! - `brake_boundary_accel_mps2 = a_b > 0`: the boundary `v_l = √(2 a_b (x_l − x_d))` with
+//!   `min(a_b, ẍ_l)` in place of `ẍ_l`, so it bends down early and the approach decelerates
+//!   at about `a_b` instead of braking at the last millimetres (with `ẍ_l` = 0.6 g the
+//!   boundary leaves `V_ℓ` = 0.3 m/s only 8 mm before the limit).
+//!
+//! Both at 0 give the seed's law bit for bit. Steps 3 and 4 (the acceleration clamp and the
+//! hard guarantee against the raw prediction) are unchanged, so the limits hold the same way.
+//!
 //! # Integration
 //! Semi-implicit (symplectic) Euler at the fixed step `h`: `ẋ += h ẍ_b; x += h ẋ`. Stable for
 //! `C h ≤ 0.5` and `ω h ≤ 0.5` of the washout (checked by `WashoutParams::validate_for_rate`).
@@ -65,6 +87,11 @@ pub struct BrakeAxis {
     pub hard_velocity_limit: f64,
     /// `x_LF`: the predicted limits are divided by it.
     pub limit_factor: f64,
+    /// Smooth braking's velocity band `b`, m/s (0: the seed's law; see the module docs).
+    pub band: f64,
+    /// Smooth braking's boundary deceleration `a_b`, m/s² (0: the acceleration limit, the
+    /// seed).
+    pub boundary_accel: f64,
 }
 
 /// What braking did on one axis.
@@ -91,6 +118,18 @@ fn scaled(raw: f64, lf: f64, positive_side: bool) -> f64 {
     }
 }
 
+/// Smooth braking: the demand `accel_d` with its outward part (sign of `outward`) faded over
+/// the band `b` by how far the velocity is past the boundary (`excess ≥ 0`); unchanged when
+/// `b = 0` (the seed) or when the demand points inward.
+#[inline]
+fn faded(accel_d: f64, outward: f64, excess: f64, b: f64) -> f64 {
+    if b > 0.0 && accel_d * outward > 0.0 {
+        accel_d * (1.0 - excess / b).max(0.0)
+    } else {
+        accel_d
+    }
+}
+
 /// Largest velocity after one step from which the base can still stop within `gap ≥ 0`.
 #[inline]
 fn stoppable_velocity(gap: f64, a: f64, h: f64) -> f64 {
@@ -111,11 +150,17 @@ impl AxisState {
         let (x, v, a_l) = (self.position, self.velocity, p.accel_limit);
         let pos = scaled(raw[1], p.limit_factor, true);
         let neg = scaled(raw[0], p.limit_factor, false);
-        // Seed: position–velocity boundary ẋ_l = √(2 ẍ_l (x_l − x_d)), capped at V_ℓ.
-        let v_lp = (2.0 * a_l * (pos - x).max(0.0))
+        // Seed: position–velocity boundary ẋ_l = √(2 ẍ_l (x_l − x_d)), capped at V_ℓ (smooth
+        // braking: a gentler deceleration a_b in place of ẍ_l).
+        let a_b = if p.boundary_accel > 0.0 {
+            p.boundary_accel.min(a_l)
+        } else {
+            a_l
+        };
+        let v_lp = (2.0 * a_b * (pos - x).max(0.0))
             .sqrt()
             .min(p.boundary_velocity_cap);
-        let v_ln = -(2.0 * a_l * (x - neg).max(0.0))
+        let v_ln = -(2.0 * a_b * (x - neg).max(0.0))
             .sqrt()
             .min(p.boundary_velocity_cap);
         let mut a = accel_d;
@@ -128,11 +173,11 @@ impl AxisState {
             a = accel_d.max(0.0) - p.gain * v;
             braking = true;
         } else if v > v_lp {
-            // Seed: ẍ_b = ẍ_d − C (ẋ_d − ẋ_l).
-            a = accel_d - p.gain * (v - v_lp);
+            // Seed: ẍ_b = ẍ_d − C (ẋ_d − ẋ_l) (smooth braking: the outward demand faded).
+            a = faded(accel_d, 1.0, v - v_lp, p.band) - p.gain * (v - v_lp);
             braking = true;
         } else if v < v_ln {
-            a = accel_d - p.gain * (v - v_ln);
+            a = faded(accel_d, -1.0, v_ln - v, p.band) - p.gain * (v - v_ln);
             braking = true;
         }
         // Seed: acceleration commands limited to ±ẍ_l.
@@ -185,6 +230,8 @@ mod tests {
             boundary_velocity_cap: 0.3048,
             hard_velocity_limit: 0.61,
             limit_factor: 2.5,
+            band: 0.0,
+            boundary_accel: 0.0,
         }
     }
 
@@ -206,6 +253,80 @@ mod tests {
         // Scaled limit 0.5 m; overshoot ≈ 0.61 m/s / C = 0.3 m.
         assert!(s.position > 0.5 && s.position < 0.85, "{}", s.position);
         assert!(s.velocity.abs() < 1e-6);
+    }
+
+    /// The largest one-step change of the braked acceleration after the first step, and the
+    /// limits held, for a constant outward push of `accel_d`.
+    fn push(p: &BrakeAxis, accel_d: f64) -> f64 {
+        let mut s = AxisState::default();
+        let h = 1.0 / 500.0;
+        let raw = [-1.2, 1.25];
+        let mut last: Option<f64> = None;
+        let mut jump = 0.0f64;
+        for _ in 0..(20 * 500) {
+            let st = s.brake_and_step(accel_d, raw, p, h);
+            assert!(st.accel.abs() <= p.accel_limit + 1e-9);
+            assert!(s.position <= raw[1] && s.velocity.abs() <= 0.61 + 1e-12);
+            if let Some(a) = last {
+                jump = jump.max((st.accel - a).abs());
+            }
+            last = Some(st.accel);
+        }
+        assert!(s.velocity.abs() < 1e-6, "{}", s.velocity);
+        jump
+    }
+
+    #[test]
+    fn smooth_braking_reaches_the_limit_without_a_step() {
+        // The seed's law: the velocity runs into the hardware limit (a step to 0) and the
+        // outward demand is cut at the limit in one step (−ẍ_d − C·ẋ).
+        let seed = push(&axis(), 3.0);
+        assert!(seed > 1.0, "{seed}");
+        // Smooth: the band fades the demand as the velocity passes the boundary, and the
+        // gentle boundary brakes early. The start of the push (from rest, a step of the
+        // demand itself) is the one step left.
+        let smooth = BrakeAxis {
+            band: 0.05,
+            boundary_accel: 0.5,
+            ..axis()
+        };
+        let mut s = AxisState::default();
+        let first = s.brake_and_step(3.0, [-1.2, 1.25], &smooth, 0.002).accel;
+        assert!((first - 3.0).abs() < 1e-12, "{first}");
+        let jump = push(&smooth, 3.0);
+        assert!(jump <= 3.0 + 1e-9, "{jump}");
+        let mut s = AxisState::default();
+        let mut prev = s.brake_and_step(3.0, [-1.2, 1.25], &smooth, 0.002).accel;
+        let mut later = 0.0f64;
+        for _ in 0..(20 * 500) {
+            let a = s.brake_and_step(3.0, [-1.2, 1.25], &smooth, 0.002).accel;
+            later = later.max((a - prev).abs());
+            prev = a;
+        }
+        // What is left is the faded demand dropped at the limit (s·ẍ_d, module docs).
+        assert!(later < 0.4 && later < seed / 3.0, "{later} (seed {seed})");
+    }
+
+    #[test]
+    fn smooth_braking_off_is_the_seeds_law() {
+        // band 0 and a_b 0, or a_b at or above the acceleration limit: the same bits.
+        let seed = axis();
+        let same = BrakeAxis {
+            boundary_accel: 9.0,
+            ..axis()
+        };
+        let (mut a, mut b) = (AxisState::default(), AxisState::default());
+        for k in 0..5000 {
+            let demand = 4.0 * (k as f64 * 0.003).sin();
+            let sa = a.brake_and_step(demand, [-1.2, 1.25], &seed, 0.002);
+            let sb = b.brake_and_step(demand, [-1.2, 1.25], &same, 0.002);
+            assert_eq!(sa, sb);
+            assert_eq!(a, b);
+        }
+        assert_eq!(faded(2.0, 1.0, 0.3, 0.0).to_bits(), 2.0f64.to_bits());
+        assert_eq!(faded(-2.0, 1.0, 0.3, 0.1), -2.0);
+        assert_eq!(faded(2.0, 1.0, 0.05, 0.1), 1.0);
+        assert_eq!(faded(-2.0, -1.0, 0.2, 0.1), 0.0);
     }
 
     #[test]

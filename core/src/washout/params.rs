@@ -207,6 +207,17 @@ pub struct WashoutParams {
     /// Braking velocity limit `V_ℓ`, m/s: the position–velocity boundary is capped at
     /// `min(computed, V_ℓ)` (seed-notes.md, correction 9).
     pub brake_velocity_limit_mps: f64,
+    /// Smooth braking's velocity band, m/s (departure, opt-in; 0 = the seed's law, every
+    /// preset): while braking, the outward part of the acceleration demand fades out as the
+    /// velocity passes the boundary by up to this much, so the soft limit is reached slowly
+    /// and nothing is cut there in one step (`washout::braking`, "Smooth braking").
+    #[serde(default)]
+    pub brake_band_mps: f64,
+    /// Smooth braking's boundary deceleration, m/s² (departure, opt-in; 0 = the braking
+    /// acceleration limit, the seed): the position–velocity boundary `√(2 a (x_l − x_d))`
+    /// uses `min(this, ẍ_l)`, so it bends down early and the approach to a limit is gentle.
+    #[serde(default)]
+    pub brake_boundary_accel_mps2: f64,
     /// `[x_LF, y_LF, z_LF]`, "LF scale factors on position limits" (see the braking module
     /// for the interpretation).
     pub limit_factor: [f64; 3],
@@ -401,6 +412,8 @@ impl WashoutParams {
             brake_accel_limit_mps2: [5.8840, 5.8840, 7.8453],
             brake_gain_per_s: [2.0, 1.0, 2.0],
             brake_velocity_limit_mps: 0.3048,
+            brake_band_mps: 0.0,
+            brake_boundary_accel_mps2: 0.0,
             limit_factor: [2.5, 2.5, 3.0],
             lead_accel_s2: [0.0; 3],
             lead_velocity_s: [0.0; 3],
@@ -517,6 +530,8 @@ impl WashoutParams {
             brake_accel_limit_mps2: [5.884, 5.884, 7.8453],
             brake_gain_per_s: [2.0, 1.0, 2.0],
             brake_velocity_limit_mps: 0.3048,
+            brake_band_mps: 0.0,
+            brake_boundary_accel_mps2: 0.0,
             limit_factor: [3.865319689632763, 3.6255920211057315, 2.5463433158194153],
             lead_accel_s2: [0.0, 0.0, 0.0],
             lead_velocity_s: [0.0, 0.0, 0.0],
@@ -604,6 +619,10 @@ impl WashoutParams {
             positive("brake_gain_per_s", v)?;
         }
         positive("brake_velocity_limit_mps", self.brake_velocity_limit_mps)?;
+        finite("brake_band_mps", self.brake_band_mps)?;
+        non_negative("brake_band_mps", self.brake_band_mps)?;
+        finite("brake_boundary_accel_mps2", self.brake_boundary_accel_mps2)?;
+        non_negative("brake_boundary_accel_mps2", self.brake_boundary_accel_mps2)?;
         for v in self.limit_factor {
             finite("limit_factor", v)?;
             if v < 1.0 {
@@ -661,7 +680,7 @@ impl WashoutParams {
         let s = self;
         let (hp, lx, ly) = (&s.vertical_high_pass, &s.low_pass_x, &s.low_pass_y);
         let (sp, sr, sy) = (&s.shaping_pitch, &s.shaping_roll, &s.shaping_yaw);
-        let bounds: [(&'static str, f64, f64, f64); 42] = [
+        let bounds: [(&'static str, f64, f64, f64); 44] = [
             ("vertical_high_pass.k_z1", hp.k_z1, 0.0, 5.0),
             ("vertical_high_pass.k_z2", hp.k_z2, 0.05, 20.0),
             ("vertical_high_pass.xi_z1", hp.xi_z1, 0.0, 10.0),
@@ -693,6 +712,13 @@ impl WashoutParams {
                 s.brake_velocity_limit_mps,
                 0.0,
                 10.0,
+            ),
+            ("brake_band_mps", s.brake_band_mps, 0.0, 10.0),
+            (
+                "brake_boundary_accel_mps2",
+                s.brake_boundary_accel_mps2,
+                0.0,
+                4.0 * G,
             ),
             ("trim_tau_mps", s.trim_tau_mps, 0.1, 1e3),
             ("trim_tolerance_mps2", s.trim_tolerance_mps2, 0.0, 1.0),
