@@ -75,7 +75,13 @@ fn list_prints_every_parameter_of_the_space_with_bounds() {
         .unwrap_or_else(|| panic!("no parameter count in {first:?}"));
     assert!(n >= 20, "{n} parameters");
     assert!(lines.next().unwrap().starts_with("name"));
-    let rows: Vec<&str> = lines.collect();
+    let mut rows: Vec<&str> = lines.collect();
+    // The last line names the opt-in parameters, outside the default space.
+    let opt_in = rows.pop().unwrap_or_default();
+    assert!(
+        opt_in.starts_with("opt-in") && opt_in.contains("brake_band_mps"),
+        "{opt_in}"
+    );
     assert_eq!(rows.len(), n, "{text}");
     for row in &rows {
         let f: Vec<&str> = row.split_whitespace().collect();

@@ -95,7 +95,8 @@ pub struct Args {
     #[arg(long = "weight", value_name = "NAME=VALUE")]
     pub weights: Vec<String>,
     /// Tune only these parameters (a name from --list, or a group such as `low_pass_x`);
-    /// repeat or separate with commas. Default: the whole space.
+    /// repeat or separate with commas. Default: the default space; `default` names it, so
+    /// `--param default,brake_band_mps` adds an opt-in parameter (listed by --list).
     #[arg(long = "param", value_name = "NAME")]
     pub params: Vec<String>,
     /// Initial CMA-ES step, in units of each parameter's normalised range [0, 1].

@@ -42,6 +42,19 @@ pub fn print_space(out: &mut impl Write, p: &Problem) -> std::io::Result<()> {
             q.what
         )?;
     }
+    let named = crate::space::opt_in();
+    let left: Vec<&str> = named
+        .iter()
+        .filter(|q| !p.space.iter().any(|s| s.name == q.name))
+        .map(|q| q.name)
+        .collect();
+    if !left.is_empty() {
+        writeln!(
+            out,
+            "opt-in, tuned only when named (`--param default,NAME`): {}",
+            left.join(", ")
+        )?;
+    }
     Ok(())
 }
 

@@ -97,8 +97,8 @@ macro_rules! param {
     };
 }
 
-/// Every tunable parameter, in `--list` order. Not tuned: the braking law and its limits
-/// (the feasibility stage holds the real limits), the lead (zero), the tilt-rate limit (a
+/// The default space, in `--list` order. Not tuned: the braking law and its limits (the
+/// feasibility stage holds the real limits; smooth braking is [`opt_in`]), the lead (zero), the tilt-rate limit (a
 /// perception limit, not a taste), the trim and derivative settings.
 pub fn all() -> Vec<Param> {
     [
@@ -109,6 +109,30 @@ pub fn all() -> Vec<Param> {
         &limit_factors_and_high_passes()[..],
     ]
     .concat()
+}
+
+/// Opt-in parameters: not in the default space (so a tune command's result does not change
+/// with them), tuned only when named with `--param` (with `default` for the rest of the
+/// space). Both are 0 (off, the seed's law) in every preset.
+pub fn opt_in() -> Vec<Param> {
+    vec![
+        param!(
+            "brake_band_mps",
+            0.0,
+            0.3,
+            Linear,
+            "smooth braking: band over which the outward demand fades past the boundary, m/s (0 = the seed's law)",
+            brake_band_mps
+        ),
+        param!(
+            "brake_boundary_accel_mps2",
+            0.0,
+            5.884,
+            Linear,
+            "smooth braking: deceleration of the braking boundary, m/s² (0 = the acceleration limit, the seed)",
+            brake_boundary_accel_mps2
+        ),
+    ]
 }
 
 /// The rate washout's break frequencies (0 = off: the scaled rate passes unchanged, and the
@@ -454,27 +478,33 @@ fn limit_factors_and_high_passes() -> [Param; 9] {
     ]
 }
 
-/// The chosen subset of the space (`names` empty: all), or the first unknown name.
+/// The chosen subset of the space (`names` empty: the default space [`all`]; `default`
+/// names it too, next to [`opt_in`] parameters), or the first unknown name.
 pub fn select(names: &[String]) -> Result<Vec<Param>, String> {
-    let all = all();
+    let default = all();
     if names.is_empty() {
-        return Ok(all);
+        return Ok(default);
     }
+    let known = [&default[..], &opt_in()[..]].concat();
     let mut out = Vec::new();
     for n in names.iter().flat_map(|n| n.split(',')).map(str::trim) {
         if n.is_empty() {
             continue;
         }
-        // A group name (`low_pass_x`) selects all its members.
-        let matching: Vec<Param> = all
-            .iter()
-            .filter(|p| {
-                p.name == n
-                    || p.name.starts_with(&format!("{n}."))
-                    || p.name.starts_with(&format!("{n}["))
-            })
-            .copied()
-            .collect();
+        // `default` is the default space; a group name (`low_pass_x`) selects its members.
+        let matching: Vec<Param> = if n == "default" {
+            default.clone()
+        } else {
+            known
+                .iter()
+                .filter(|p| {
+                    p.name == n
+                        || p.name.starts_with(&format!("{n}."))
+                        || p.name.starts_with(&format!("{n}["))
+                })
+                .copied()
+                .collect()
+        };
         if matching.is_empty() {
             return Err(n.to_string());
         }
@@ -507,7 +537,7 @@ mod tests {
 
     #[test]
     fn coordinates_round_trip_and_reflect_into_the_bounds() {
-        let space = all();
+        let space = [all(), opt_in()].concat();
         for preset in [WashoutParams::table_v(), WashoutParams::motiond_default()] {
             for q in &space {
                 let v = q.get(&preset);
@@ -544,7 +574,7 @@ mod tests {
     #[test]
     fn every_bound_alone_is_valid_at_500_hz_from_both_presets() {
         for preset in [WashoutParams::table_v(), WashoutParams::motiond_default()] {
-            for q in all() {
+            for q in [all(), opt_in()].concat() {
                 for v in [q.lo, q.hi] {
                     let mut p = preset;
                     q.set(&mut p, v);
@@ -575,5 +605,12 @@ mod tests {
         );
         assert_eq!(select(&["rate_scale".into()]).unwrap().len(), 3);
         assert_eq!(select(&["low_pass_z".into()]).unwrap_err(), "low_pass_z");
+        // Opt-in parameters only by name; `default` is the default space.
+        assert!(all().iter().all(|p| !p.name.starts_with("brake_")));
+        let s = select(&["default,brake_band_mps".into()]).unwrap();
+        assert_eq!(s.len(), all().len() + 1);
+        assert_eq!(s.last().map(|p| p.name), Some("brake_band_mps"));
+        let s = select(&["brake_boundary_accel_mps2".into()]).unwrap();
+        assert_eq!(s.len(), 1);
     }
 }
