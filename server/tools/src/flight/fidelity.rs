@@ -36,6 +36,14 @@
 //! Appendix A's predicted limits, which are a means to the limits, not one of them.
 //! `feasibility_steps` counts the steps the pipeline's feasibility stage scaled: a limit
 //! acting by construction, not a violation.
+//!
+//! # Jolts
+//! `jolts` counts, per axis x, y, z, the steps at which the felt specific force changes by
+//! more than [`JOLT_MPS2`] (0.5 m/s²) from the step before, and gives the largest such
+//! change. No aircraft signal does that at this rate: a 30–120 Hz host through the 20 ms
+//! input filter changes by a tenth of a frame's step per 2 ms step. What does is the
+//! pipeline cutting an acceleration at once (the seed's braking at a soft limit, the
+//! feasibility stage scaling a step): a felt bump the pilot did not fly.
 
 use std::collections::BTreeMap;
 
@@ -68,6 +76,8 @@ pub const PERCEPTION_THRESHOLDS: [f64; 6] = [0.063, 0.057, 0.154, 2.04, 2.07, 1.
 pub const LIMITER_VELOCITY_MPS: f64 = 0.61;
 /// ... and leg acceleration, m/s² (0.6 g).
 pub const LIMITER_ACCEL_MPS2: f64 = 0.6 * G;
+/// A one-step change of the felt specific force above this is a jolt, m/s².
+pub const JOLT_MPS2: f64 = 0.5;
 /// Relative slack on the Table I velocity and acceleration checks (rounding of the
 /// differenced pose; the feasibility stage holds them to 1e-9 relative).
 const LIMIT_SLACK: f64 = 1e-6;
@@ -207,6 +217,35 @@ pub struct TiltRate {
     pub limit_radps: Option<f64>,
 }
 
+/// One-step changes of the felt specific force above [`JOLT_MPS2`] (module docs, "Jolts").
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Jolts {
+    /// The threshold, m/s².
+    pub threshold_mps2: f64,
+    /// Steps past it, `[x, y, z]`.
+    pub count: [usize; 3],
+    /// The largest one-step change, `[x, y, z]`, m/s².
+    pub max_mps2: [f64; 3],
+}
+
+impl Jolts {
+    /// The jolts of the felt specific force `felt[axis][step]`.
+    pub fn of(felt: [&[f64]; 3]) -> Jolts {
+        let mut j = Jolts {
+            threshold_mps2: JOLT_MPS2,
+            ..Jolts::default()
+        };
+        for (k, f) in felt.iter().enumerate() {
+            for w in f.windows(2) {
+                let d = (w[1] - w[0]).abs();
+                j.count[k] += usize::from(d > JOLT_MPS2);
+                j.max_mps2[k] = j.max_mps2[k].max(d);
+            }
+        }
+        j
+    }
+}
+
 /// The whole summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -227,6 +266,8 @@ pub struct Summary {
     pub limited_steps: usize,
     /// Steps the feasibility stage scaled (the limits holding by construction).
     pub feasibility_steps: usize,
+    /// One-step changes of the felt specific force past [`JOLT_MPS2`].
+    pub jolts: Jolts,
     pub violations: Violations,
 }
 
@@ -573,6 +614,7 @@ impl FidelityRecorder {
             braking_steps: self.braking_steps,
             limited_steps: self.limited_steps,
             feasibility_steps: self.feasibility_steps,
+            jolts: Jolts::of([&self.felt[0], &self.felt[1], &self.felt[2]]),
             violations: self.violations.clone(),
         }
     }
@@ -854,6 +896,19 @@ pub fn write_table(out: &mut impl std::io::Write, s: &Summary) -> std::io::Resul
         s.limited_steps,
         s.feasibility_steps
     )?;
+    let j = &s.jolts;
+    writeln!(
+        out,
+        "jolts (felt specific force changing > {} m/s² in one step) x/y/z: {}/{}/{}, \
+         largest {:.2}/{:.2}/{:.2} m/s²",
+        j.threshold_mps2,
+        j.count[0],
+        j.count[1],
+        j.count[2],
+        j.max_mps2[0],
+        j.max_mps2[1],
+        j.max_mps2[2]
+    )?;
     let v = &s.violations;
     writeln!(
         out,
@@ -873,6 +928,19 @@ pub fn write_table(out: &mut impl std::io::Write, s: &Summary) -> std::io::Resul
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn jolts_count_one_step_changes_past_the_threshold() {
+        let smooth: Vec<f64> = (0..1000).map(|k| (k as f64 * 0.002).sin()).collect();
+        let mut bumped = smooth.clone();
+        bumped[300] += 0.8; // up and back down: two jolts
+        bumped[700] -= 0.4; // 0.4 each way: none
+        let j = Jolts::of([&smooth, &bumped, &[]]);
+        assert_eq!(j.count, [0, 2, 0]);
+        assert!(j.max_mps2[0] < 0.01);
+        assert!((j.max_mps2[1] - 0.8).abs() < 0.01, "{:?}", j.max_mps2);
+        assert_eq!(j.threshold_mps2, JOLT_MPS2);
+    }
 
     #[test]
     fn delay_of_a_shifted_sine_is_found() {
