@@ -28,6 +28,7 @@ use motiond_tools::demo::daemon_run::{self, DaemonOptions, DaemonRun};
 use motiond_tools::demo::in_process::{self, InProcessOptions, InProcessRun};
 use motiond_tools::demo::recording;
 use motiond_tools::demo::summary::{self, CheckLimits, Checks};
+use motiond_tools::flight::fidelity::Jolts;
 use motiond_tools::flight::Flight;
 use motiond_tools::plot as charts;
 
@@ -311,6 +312,9 @@ fn print_fidelity_and_excursions(report: &Report) {
             f.unit
         );
     }
+    let felt = |name| report.table.get(name).unwrap_or(&[]);
+    let jolts = Jolts::of([felt("fx_felt"), felt("fy_felt"), felt("fz_felt")]);
+    println!("  {jolts} (whole recording)");
     println!("excursions while engaged (commanded) against Table I:");
     for k in 0..6 {
         let scale = if k < 3 {

@@ -246,6 +246,23 @@ impl Jolts {
     }
 }
 
+impl std::fmt::Display for Jolts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "jolts (felt specific force changing > {} m/s² in one step) x/y/z: {}/{}/{}, \
+             largest {:.2}/{:.2}/{:.2} m/s²",
+            self.threshold_mps2,
+            self.count[0],
+            self.count[1],
+            self.count[2],
+            self.max_mps2[0],
+            self.max_mps2[1],
+            self.max_mps2[2]
+        )
+    }
+}
+
 /// The whole summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -896,19 +913,7 @@ pub fn write_table(out: &mut impl std::io::Write, s: &Summary) -> std::io::Resul
         s.limited_steps,
         s.feasibility_steps
     )?;
-    let j = &s.jolts;
-    writeln!(
-        out,
-        "jolts (felt specific force changing > {} m/s² in one step) x/y/z: {}/{}/{}, \
-         largest {:.2}/{:.2}/{:.2} m/s²",
-        j.threshold_mps2,
-        j.count[0],
-        j.count[1],
-        j.count[2],
-        j.max_mps2[0],
-        j.max_mps2[1],
-        j.max_mps2[2]
-    )?;
+    writeln!(out, "{}", s.jolts)?;
     let v = &s.violations;
     writeln!(
         out,
