@@ -286,8 +286,12 @@ impl Loop<'_> {
         };
         let what = match sample.map(|i| self.flight.phases.get(i).map_or("", String::as_str)) {
             None => String::new(),
-            Some("" | "trim") => " (trimmed cruise)".to_string(),
-            Some(p) => format!(" ({p} doublet)"),
+            Some("") => String::new(),
+            Some("trim") => " (trimmed cruise)".to_string(),
+            // The bundled flight's doublets are named by their control surface.
+            Some(p @ ("elevator" | "aileron" | "rudder")) => format!(" ({p} doublet)"),
+            // Any other flight's phases as it names them (`roll`, `rotate`, `flare`, …).
+            Some(p) => format!(" ({p})"),
         };
         let pose = &out.row.pose_cmd;
         eprintln!(
