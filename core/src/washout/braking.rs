@@ -293,16 +293,7 @@ mod tests {
         let mut s = AxisState::default();
         let first = s.brake_and_step(3.0, [-1.2, 1.25], &smooth, 0.002).accel;
         assert!((first - 3.0).abs() < 1e-12, "{first}");
-        let jump = push(&smooth, 3.0);
-        assert!(jump <= 3.0 + 1e-9, "{jump}");
-        let mut s = AxisState::default();
-        let mut prev = s.brake_and_step(3.0, [-1.2, 1.25], &smooth, 0.002).accel;
-        let mut later = 0.0f64;
-        for _ in 0..(20 * 500) {
-            let a = s.brake_and_step(3.0, [-1.2, 1.25], &smooth, 0.002).accel;
-            later = later.max((a - prev).abs());
-            prev = a;
-        }
+        let later = push(&smooth, 3.0);
         // What is left is the faded demand dropped at the limit (s·ẍ_d, module docs).
         assert!(later < 0.4 && later < seed / 3.0, "{later} (seed {seed})");
     }
