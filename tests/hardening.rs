@@ -190,9 +190,23 @@ fn item5_ctl_park_is_answered_over_the_unix_socket_while_the_tcp_cap_is_held() {
     let d = Daemon::start("tcp-cap", &Settings::default());
     let (code, out, _) = ctl_unix(&d, "engage");
     assert_eq!(code, 0, "ctl engage over the Unix socket: {out}");
-    d.wait_for(Duration::from_secs(15), "engaged", |s| {
-        s["state"] == "engaged"
-    });
+    // Wait over the Unix socket: a TCP status call's connection could still hold a slot
+    // (the server not yet past its EOF) when the cap is filled, and one client too many
+    // would then be refused in place of the 17th.
+    let t0 = Instant::now();
+    loop {
+        let (_, out, _) = ctl_unix(&d, "status");
+        let engaged =
+            serde_json::from_str::<Value>(out.trim()).is_ok_and(|s| s["state"] == "engaged");
+        if engaged {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(15),
+            "not engaged after 15 s: {out}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
     // Hold the whole TCP cap (16): 8 silent clients and 8 that send a valid request every
     // 500 ms (those keep their slots: the Unix socket is the path they cannot take).
     let mut silent: Vec<TcpStream> = (0..8).map(|_| tcp(&d)).collect();
