@@ -129,14 +129,19 @@ fn raw_length(bytes: &[u8], leg: usize) -> f64 {
 
 /// Run `motiond demo` with `args` into a fresh directory; check the common promises: exit 0,
 /// no violation, no fault, six fidelity lines, non-empty PNG and SVG plots.
+///
+/// `--out` is given relative to the working directory, as the README's default
+/// `motiond-demo` is: the daemon reads relative paths in its configuration file against the
+/// file's directory, so the demo must not hand it a path relative to its own.
 fn demo(name: &str, args: &[&str]) -> (PathBuf, String) {
     let out = tmp_dir(name);
+    let relative = out.file_name().expect("a directory name");
     let result = run_with_timeout(
         Command::new(BIN)
             .arg("demo")
             .args(args)
             .arg("--out")
-            .arg(&out)
+            .arg(relative)
             .current_dir(std::env::temp_dir()),
         Duration::from_secs(180),
     );

@@ -184,7 +184,13 @@ fn write_config(
     config.driver.command_to = command;
     config.driver.feedback_bind = feedback;
     config.control.bind = control;
-    config.record.path = record.to_path_buf();
+    // The file is read back by `motiond run --config`, which takes a relative path in it as
+    // relative to the file's own directory (`opts.out`), not to this process's directory:
+    // write the paths absolute (the default `--out motiond-demo` is relative).
+    config.record.path = absolute(record)?;
+    if !config.geometry.file.as_os_str().is_empty() {
+        config.geometry.file = absolute(&config.geometry.file)?;
+    }
     config.log.filter = "warn".into();
     let text = toml::to_string(&config).map_err(|e| DaemonRunError::Config(e.to_string()))?;
     let config_path = opts.out.join("demo-config.toml");
@@ -192,6 +198,11 @@ fn write_config(
         .map_err(|e| DaemonRunError::Io(config_path.display().to_string(), e))?;
     let cfg = config_path.display().to_string();
     Ok((config, cfg, Addrs { host, control }))
+}
+
+/// `path` made absolute against the current directory (not resolved: it need not exist yet).
+fn absolute(path: &Path) -> Result<PathBuf, DaemonRunError> {
+    std::path::absolute(path).map_err(|e| DaemonRunError::Io(path.display().to_string(), e))
 }
 
 /// `motiond send` of the flight to `host`, led in while the base engages.
