@@ -221,6 +221,13 @@ fn demo_in_process_flies_without_fault_or_violation() {
         &["--speed", "20", "--quiet", "--mode", "in-process"],
     );
     assert!(stdout.contains("in-process loop"), "{stdout}");
+    // The daemon's last line never acts on the bundled flight, the park included (an
+    // operator's park blends out of the moving cue: 8 ticks braked at the 0.6 g leg limit
+    // when it started from a frozen pose).
+    assert!(
+        stdout.contains("the command limiter shaped 0 of"),
+        "{stdout}"
+    );
     // 100 rows/s over ≥ 86 s of simulated time (settle, engage, flight, park, settle).
     let rec = std::fs::read_to_string(out.join("recording.csv")).unwrap();
     assert!(rec.lines().count() > 8_500, "{} rows", rec.lines().count());

@@ -138,6 +138,7 @@ impl EngineParams {
         SupervisorParams {
             engage_ticks: self.ticks(s.engage_s),
             park_ticks: self.ticks(s.park_s),
+            park_coast_ticks: self.ticks(crate::supervisor::PARK_COAST_S),
             park_pose: self.park_pose(),
             feedback_timeout_ticks: self.ticks_ms(self.feedback_timeout_ms),
             following_error_m: s.following_error_m,

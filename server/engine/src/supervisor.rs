@@ -276,6 +276,9 @@ pub struct SupervisorParams {
     pub engage_ticks: u64,
     /// Neutral → park return, ticks (≥ 1).
     pub park_ticks: u64,
+    /// An operator's park from the cue coasts on at the cue's velocity, decaying with this
+    /// time constant, ticks (≥ 1; [`PARK_COAST_S`]).
+    pub park_coast_ticks: u64,
     /// The park pose (every leg at the lowest allowed command).
     pub park_pose: Pose,
     /// No feedback for this many ticks while moving → fault.
@@ -329,7 +332,36 @@ pub enum Motion {
     },
     /// Follow the (faded) washout cue around neutral.
     Cue,
+    /// An operator's park from the cue: the minimum-jerk ramp to `to`, from the last target
+    /// coasting on at its velocity `rate` (per tick), which decays with the time constant
+    /// `coast_ticks`: `lerp(from + rate·τ·(1 − e^(−(k+1)/τ)), to, s(k/ticks))` at tick `k`
+    /// of the ramp. The target's velocity runs on from the cue's, where a ramp from the
+    /// frozen last target stopped it in one tick and left that step to the output limiter
+    /// (on the bundled flight 8 ticks braked at the 0.6 g leg limit, the first 16 ms of the
+    /// park). The coast adds at most `|rate|·τ` (0.2 s of the cue's speed) to the way, and
+    /// depends only on the targets before the park, not on the washout or the host after it.
+    Coast {
+        from: Pose,
+        rate: [f64; 6],
+        to: Pose,
+        start_tick: u64,
+        ticks: u64,
+        coast_ticks: u64,
+    },
 }
+
+/// The time constant of an operator's park coasting on at the cue's velocity, s
+/// ([`Motion::Coast`]): the cue's speed decays within about three of them (0.6 s), adding
+/// at most 0.2 s of it to the way (≤ 12 cm at the 0.61 m/s leg limit, about the stopping
+/// distance the feasibility stage keeps at its planned deceleration), at a deceleration of
+/// at most speed/0.2 s (≤ 3 m/s², half the 0.6 g leg limit).
+pub const PARK_COAST_S: f64 = 0.2;
+
+/// The most an operator's park coasts on, per pose component: `[x, y, z]` m and `[ψ, θ, φ]`
+/// rad (0.2 s at 0.61 m/s, the leg velocity limit, and at 0.5 rad/s, beyond any rate cue).
+/// The coast's velocity is the targets' last difference, clamped to this over the time
+/// constant: a step in the targets before the park (not a velocity) coasts no farther.
+pub const PARK_COAST_MAX_WAY: [f64; 6] = [0.122, 0.122, 0.122, 0.1, 0.1, 0.1];
 
 /// The quintic minimum-jerk profile `s(τ) = 10τ³ − 15τ⁴ + 6τ⁵` on `τ ∈ [0, 1]` (clamped).
 #[inline]
@@ -351,6 +383,10 @@ pub struct Supervisor {
     fault: Option<FaultCause>,
     motion: Motion,
     last_target: Pose,
+    /// The target before it (the last target's velocity, for an operator's park).
+    prev_target: Pose,
+    /// The tick of `last_target`.
+    last_tick: u64,
     following_since: Option<u64>,
     log: TransitionLog,
 }
@@ -365,6 +401,8 @@ impl Supervisor {
             fault: None,
             motion: Motion::Still(params.park_pose),
             last_target: params.park_pose,
+            prev_target: params.park_pose,
+            last_tick: 0,
             following_since: None,
             log: TransitionLog::default(),
         }
@@ -401,6 +439,7 @@ impl Supervisor {
         if self.is_parked() {
             self.motion = Motion::Still(pose);
             self.last_target = pose;
+            self.prev_target = pose;
         }
     }
 
@@ -414,6 +453,7 @@ impl Supervisor {
         let hold = if at_park { self.params.park_pose } else { pose };
         self.motion = Motion::Still(hold);
         self.last_target = hold;
+        self.prev_target = hold;
         let to = match self.state {
             State::Fault => State::Fault,
             _ if at_park => State::Parked,
@@ -477,7 +517,32 @@ impl Supervisor {
             }
             (Command::Engage, Engaging | Engaged | Hold) => Ok(()),
             (Command::Park | Command::Shutdown, Engaging | Engaged | Hold) => {
-                self.ramp(tick, p.park_pose, p.park_ticks);
+                if matches!(self.motion, Motion::Cue) {
+                    let (a, b) = (self.last_target.to_array(), self.prev_target.to_array());
+                    let tau = p.park_coast_ticks.max(1) as f64;
+                    let rate = std::array::from_fn(|i| {
+                        let max = PARK_COAST_MAX_WAY[i] / tau;
+                        // A non-finite difference coasts nowhere (clamp keeps NaN).
+                        let d = a[i] - b[i];
+                        if d.is_finite() {
+                            d.clamp(-max, max)
+                        } else {
+                            0.0
+                        }
+                    });
+                    self.motion = Motion::Coast {
+                        from: self.last_target,
+                        rate,
+                        to: p.park_pose,
+                        // The tick after the last target's, whether this command comes
+                        // before or after this tick's target: one step of `rate` from it.
+                        start_tick: self.last_tick + 1,
+                        ticks: p.park_ticks.max(1),
+                        coast_ticks: p.park_coast_ticks.max(1),
+                    };
+                } else {
+                    self.ramp(tick, p.park_pose, p.park_ticks);
+                }
                 self.go(tick, Parking, Reason::Command(cmd));
                 Ok(())
             }
@@ -622,8 +687,29 @@ impl Supervisor {
                 }
                 pose
             }
+            Motion::Coast {
+                from,
+                rate,
+                to,
+                start_tick,
+                ticks,
+                coast_ticks,
+            } => {
+                let done = tick.saturating_sub(start_tick);
+                let tau = coast_ticks as f64;
+                let way = tau * (1.0 - (-((done + 1) as f64) / tau).exp());
+                let f = from.to_array();
+                let coasting = Pose::from_array(std::array::from_fn(|i| f[i] + rate[i] * way));
+                let pose = lerp_pose(&coasting, &to, min_jerk(done as f64 / ticks as f64));
+                if done >= ticks {
+                    self.finish_ramp(tick, to);
+                }
+                pose
+            }
         };
+        self.prev_target = self.last_target;
         self.last_target = target;
+        self.last_tick = tick;
         target
     }
 
@@ -656,6 +742,7 @@ mod tests {
         SupervisorParams {
             engage_ticks: 100,
             park_ticks: 100,
+            park_coast_ticks: 100,
             park_pose: Pose {
                 z: 0.88,
                 ..Pose::NEUTRAL
@@ -703,9 +790,10 @@ mod tests {
         s.command(102, Command::Hold, true).unwrap();
         assert_eq!(s.state(), State::Hold);
         s.command(103, Command::Resume, true).unwrap();
+        assert_eq!(s.target(103, &cue), cue);
         s.command(104, Command::Park, true).unwrap();
         assert_eq!(s.state(), State::Parking);
-        // The park starts from the last target: no step.
+        // The park starts from the last target, at rest as the cue was: no step.
         assert_eq!(s.target(104, &cue), cue);
         for k in 105..=204 {
             s.target(k, &cue);
@@ -724,6 +812,129 @@ mod tests {
         assert_eq!(reasons.len(), 6);
         assert_eq!(reasons[1], (State::Engaged, Reason::EngageComplete));
         assert_eq!(reasons[5], (State::Parked, Reason::ParkComplete));
+    }
+
+    /// An operator's park from a moving cue coasts out of it: the target's velocity runs on
+    /// from the cue's and decays (a ramp from the frozen last target changed it by the cue's
+    /// whole speed in one tick), the coast adds at most 0.2 s of the cue's speed to the way,
+    /// and the park ends at rest on the park pose. A fault during it parks from the target.
+    #[test]
+    fn a_park_from_a_moving_cue_coasts_out_of_it_without_a_step() {
+        // The default park (5 s) and coast (0.2 s) at 500 Hz.
+        let p = SupervisorParams {
+            park_ticks: 2500,
+            park_coast_ticks: 100,
+            ..params()
+        };
+        // 500 Hz; a cue surging at 2 rad/s, 0.1 m: up to 0.2 m/s, 0.4 m/s².
+        let h = 0.002;
+        let cue = |k: u64| Pose {
+            x: 0.1 * (2.0 * k as f64 * h).sin(),
+            ..Pose::NEUTRAL
+        };
+        // Parked at the cue's fastest (x ≈ 0, ẋ ≈ 0.2 m/s: 1571 ticks is one period).
+        let k0 = 1571;
+        let park_at = |s: &mut Supervisor| {
+            s.command(0, Command::Engage, true).unwrap();
+            for k in 0..k0 {
+                s.target(k, &cue(k));
+            }
+            assert_eq!(s.state(), State::Engaged);
+            s.command(k0, Command::Park, true).unwrap();
+            assert_eq!(s.state(), State::Parking);
+            assert!(!s.cue_active(), "the park does not follow the washout");
+        };
+        let mut s = Supervisor::new(p);
+        park_at(&mut s);
+        let (mut dv_max, mut az_max, mut x_max) = (0.0f64, 0.0f64, f64::MIN);
+        let mut last = [cue(k0 - 1), cue(k0 - 2)];
+        let mut v_last = (last[0].x - last[1].x) / h;
+        // What the park sees of the washout after it starts is irrelevant: a wild cue.
+        let wild = Pose {
+            x: 1.0,
+            theta: 0.3,
+            ..Pose::NEUTRAL
+        };
+        for k in k0..=k0 + p.park_ticks {
+            let t = s.target(k, &wild);
+            let v = (t.x - last[0].x) / h;
+            dv_max = dv_max.max((v - v_last).abs());
+            az_max = az_max.max(((t.z - 2.0 * last[0].z + last[1].z) / (h * h)).abs());
+            x_max = x_max.max(t.x);
+            v_last = v;
+            last = [t, last[0]];
+        }
+        // A ramp from the frozen last target would change the velocity by the cue's whole
+        // 0.2 m/s in one tick; the coast by its deceleration's worth (0.2 m/s / 0.2 s · h).
+        let frozen_step = (cue(k0 - 1).x - cue(k0 - 2).x) / h;
+        assert!(frozen_step > 0.19, "the cue moves at {frozen_step} m/s");
+        assert!(
+            dv_max < 0.015 * frozen_step,
+            "largest one-tick change of the x velocity {dv_max} m/s (frozen start: {frozen_step})"
+        );
+        // The coast adds at most 0.2 s of the speed to the way (here ≤ 0.04 m).
+        let from = cue(k0 - 1).x;
+        assert!(
+            x_max - from <= 0.2 * frozen_step + 1e-9,
+            "coasted {} m",
+            x_max - from
+        );
+        assert!(x_max - from > 0.02, "coasted only {} m", x_max - from);
+        // The z move to park is the min-jerk profile's own (peak 5.77·0.88 m / (5 s)²).
+        assert!(
+            az_max <= 5.7735 * 0.88 / 25.0 * 1.001,
+            "z acceleration {az_max} m/s²"
+        );
+        // It ends at rest on the park pose.
+        assert_eq!(s.target(k0 + p.park_ticks + 1, &wild), p.park_pose);
+        s.settled(k0 + p.park_ticks + 1, true);
+        assert_eq!(s.state(), State::Parked);
+
+        // A fault half-way parks from the target: no step in position.
+        let mut s = Supervisor::new(p);
+        park_at(&mut s);
+        for k in k0..k0 + 1000 {
+            s.target(k, &wild);
+        }
+        let before = s.last_target;
+        s.raise(k0 + 1000, FaultCause::OverrunStreak);
+        assert_eq!(s.state(), State::Fault);
+        let t = s.target(k0 + 1000, &wild);
+        assert!((t.x - before.x).abs() < 1e-12 && (t.z - before.z).abs() < 1e-12);
+
+        // A step in the targets just before the park (0.5 m in one tick: no velocity a
+        // washout makes) coasts no farther than the bound.
+        let mut s = Supervisor::new(p);
+        s.command(0, Command::Engage, true).unwrap();
+        for k in 0..=p.engage_ticks + 1 {
+            s.target(k, &Pose::NEUTRAL);
+        }
+        let step = Pose {
+            x: 0.5,
+            theta: -0.2,
+            ..Pose::NEUTRAL
+        };
+        let k1 = p.engage_ticks + 2;
+        s.target(k1, &step);
+        s.command(k1 + 1, Command::Park, true).unwrap();
+        let (mut x_max, mut th_min) = (f64::MIN, f64::MAX);
+        for k in k1 + 1..=k1 + 1 + p.park_ticks {
+            let t = s.target(k, &wild);
+            x_max = x_max.max(t.x);
+            th_min = th_min.min(t.theta);
+        }
+        assert!(
+            x_max <= 0.5 + PARK_COAST_MAX_WAY[0] + 1e-12,
+            "x up to {x_max}"
+        );
+        assert!(
+            th_min >= -0.2 - PARK_COAST_MAX_WAY[4] - 1e-12,
+            "θ down to {th_min}"
+        );
+        assert!(
+            x_max > 0.5 + 0.5 * PARK_COAST_MAX_WAY[0],
+            "the clamped coast: {x_max}"
+        );
     }
 
     #[test]
