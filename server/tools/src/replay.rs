@@ -19,7 +19,8 @@
 //! so the bytes are those of a single-threaded run whichever thread formats.
 //!
 //! `--params FILE`: a TOML file of `WashoutParams` fields (partial allowed; the rest come
-//! from the preset the file names with `preset = "…"`, else the default preset), e.g. `limit_factor = [2.0, 2.0, 3.0]` or `[low_pass_x] xi = 0.7`; an optional
+//! from the preset the file names with `preset = "…"`, else the default preset), e.g.
+//! `limit_factor = [2.0, 2.0, 3.0]` or `[low_pass_x] xi = 0.7`; an optional
 //! `[centroid]` table sets `pilot_from_cg_m` and `centroid_from_pilot_m` (default zeros).
 
 use std::fs::{File, OpenOptions};
@@ -589,8 +590,8 @@ fn header_and_first_row(text: &[u8]) -> &[u8] {
     }
 }
 
-/// Parse a `--params` TOML: its preset (else the default) overlaid with the file's entries (tables merge
-/// recursively); an optional `[centroid]` table gives the centroid offsets.
+/// Parse a `--params` TOML: its preset (else the default) overlaid with the file's entries
+/// (tables merge recursively); an optional `[centroid]` table gives the centroid offsets.
 pub fn load_params(path: &Path) -> anyhow::Result<(WashoutParams, CentroidOffsets)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;

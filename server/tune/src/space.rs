@@ -98,8 +98,8 @@ macro_rules! param {
 }
 
 /// The default space, in `--list` order. Not tuned: the braking law and its limits (the
-/// feasibility stage holds the real limits; smooth braking is [`opt_in`]), the lead (zero), the tilt-rate limit (a
-/// perception limit, not a taste), the trim and derivative settings.
+/// feasibility stage holds the real limits; smooth braking is [`opt_in`]), the lead (zero),
+/// the tilt-rate limit (a perception limit, not a taste), the trim and derivative settings.
 pub fn all() -> Vec<Param> {
     [
         &heave_and_tilt_filters()[..],
