@@ -516,6 +516,7 @@ fn check_washout_values(p: &mut Problems, w: &WashoutParams) {
         w.brake_velocity_limit_mps,
     );
     p.non_negative("washout.brake_band_mps", w.brake_band_mps);
+    p.non_negative("washout.rotation_decoupling_s", w.rotation_decoupling_s);
     p.non_negative(
         "washout.brake_boundary_accel_mps2",
         w.brake_boundary_accel_mps2,

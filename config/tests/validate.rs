@@ -133,6 +133,7 @@ fn a_non_loopback_control_bind_needs_a_token() {
 fn non_finite_and_negative_values_are_rejected() {
     let c = from(
         "[washout]\nbrake_velocity_limit_mps = nan\nlimit_factor = [2.5, -1.0, 3.0]\n\
+         rotation_decoupling_s = -1.0\n\
          [washout.vertical_high_pass]\nomega_n_z1_radps = inf\n\
          [centroid]\npilot_from_cg_m = [0.0, nan, 0.0]\n\
          [shutdown]\npark_timeout_s = -inf\n",
@@ -143,6 +144,7 @@ fn non_finite_and_negative_values_are_rejected() {
             "washout.vertical_high_pass.omega_n_z1_radps",
             "washout.limit_factor[1]",
             "washout.brake_velocity_limit_mps",
+            "washout.rotation_decoupling_s",
             "centroid.pilot_from_cg_m[1]",
             "shutdown.park_timeout_s",
         ]

@@ -63,6 +63,7 @@ use crate::washout::low_pass::LowPassFilter;
 use crate::washout::params::LimitPrediction;
 use crate::washout::rate_scaling::{scale_rates, sum_rates, RateWashout};
 use crate::washout::signal_shaping::SignalShaping;
+use crate::washout::tilt_decoupling::TiltDecoupling;
 use crate::washout::tilt_rates::inertial_to_body;
 use crate::washout::translational_washout::washout_accel;
 use crate::washout::trim;
@@ -180,6 +181,9 @@ pub struct MotionPipeline {
     high_pass_xy: [VerticalHighPassFilter; 2],
     low_pass: [LowPassFilter; 2],
     shaping: SignalShaping,
+    /// The shaping network's own tilt and the lagged rotation cue (departure; idle when
+    /// `rotation_decoupling_s` is 0).
+    decoupling: TiltDecoupling,
     /// The rate washout on the scaled aircraft rates (departure; identity when off).
     rate_washout: RateWashout,
     attitude: Attitude,
@@ -229,6 +233,7 @@ impl MotionPipeline {
             high_pass_xy: [VerticalHighPassFilter::default(); 2],
             low_pass: [LowPassFilter::default(); 2],
             shaping: SignalShaping::default(),
+            decoupling: TiltDecoupling::default(),
             rate_washout: RateWashout::default(),
             attitude: Attitude::default(),
             trig: EulerTrig::new(0.0, 0.0, 0.0),
@@ -283,6 +288,7 @@ impl MotionPipeline {
         self.high_pass_xy = [VerticalHighPassFilter::default(); 2];
         self.low_pass = [LowPassFilter::default(); 2];
         self.shaping.reset();
+        self.decoupling.reset();
         self.rate_washout.reset();
         self.attitude = Attitude::default();
         self.trig = EulerTrig::new(0.0, 0.0, 0.0);
@@ -396,7 +402,21 @@ impl MotionPipeline {
             sig.f_i[2] += v.z;
         }
         // 6. Signal shaping → tilt rates → body; + scaled rates; → Euler; integrate.
+        // Departure (opt-in): the shaping network sees the rotation cue through a lag.
+        let tau_d = p.rotation_decoupling_s;
+        if tau_d > 0.0 {
+            sig.error = self.decoupling.error(
+                tau_d,
+                h,
+                [a.psi, a.theta, a.phi],
+                f_star,
+                p.exact_tilt_coordination,
+            );
+        }
         let tilt = self.shaping.step(p, sig.error, a.psi, h, self.freeze);
+        if tau_d > 0.0 {
+            self.decoupling.advance(tilt.theta, tilt.phi, h);
+        }
         let scaled =
             self.rate_washout
                 .step(p.rate_washout_radps, &scale_rates(p.rate_scale, &w), h);
@@ -507,6 +527,8 @@ impl MotionPipeline {
         flags.angle_held = [false, theta_c != theta, phi_c != phi];
         self.attitude.theta = theta_c;
         self.attitude.phi = phi_c;
+        // The trim tilt is the shaping network's own (decoupling: nothing to lag).
+        self.decoupling.set_tilt(theta_c, phi_c);
         self.trig = EulerTrig::new(a.psi, theta_c, phi_c);
         let euler_rates = [0.0, (theta_c - a.theta) / h, (phi_c - a.phi) / h];
         let (predicted, braking_limits, accel) = self.brake_all([0.0; 3], &mut flags);

@@ -272,3 +272,58 @@ fn reset_returns_to_neutral() {
         o.pose
     );
 }
+
+/// A take-off rotation on the default preset at 500 Hz (the preset's rate): the aircraft
+/// pitches up at 3°/s for 5 s (specific force along the body axis, as in a rotation), then
+/// holds its attitude. Returns the felt pitch rate over the rotation's first second (mean,
+/// rad/s) and |θ| 60 s after it (rad).
+fn rotation(tau_s: f64) -> (f64, f64) {
+    const RATE_500: f64 = 500.0;
+    let params = WashoutParams {
+        rotation_decoupling_s: tau_s,
+        ..WashoutParams::default()
+    };
+    let mut p = MotionPipeline::new(
+        Geometry::langley_default(),
+        params,
+        CentroidOffsets::default(),
+        RATE_500,
+    )
+    .unwrap();
+    let mut run = |s: &AircraftState, seconds: f64| -> Vec<PipelineOutput> {
+        (0..(seconds * RATE_500) as usize)
+            .map(|_| p.step(s))
+            .collect()
+    };
+    let level = state([0.0, 0.0, -G], [0.0; 3]);
+    run(&level, 5.0);
+    let during = run(&state([0.0, 0.0, -G], [0.0, 3f64.to_radians(), 0.0]), 5.0);
+    let after = run(&level, 60.0);
+    let first = &during[..RATE_500 as usize];
+    let felt_q = first.iter().map(|o| o.felt.rates_radps[1]).sum::<f64>() / first.len() as f64;
+    let theta_end = after.last().map_or(f64::NAN, |o| o.pose.theta.abs());
+    (felt_q, theta_end)
+}
+
+/// Tilt-loop decoupling (opt-in, `rotation_decoupling_s`). Measured: the default's stiff pitch
+/// loop leaves 1.6 % of the scaled rotation cue in the first second (0.0005 of 0.0333 rad/s);
+/// with τ = 1 s, 62 %; 60 s later θ is 5e-6 rad and 8e-4 rad. Thresholds: below 10 %, above
+/// 50 %, both below 0.01 rad (0.6°, washed out).
+#[test]
+fn tilt_decoupling_keeps_a_rotation_cue_and_still_washes_the_angle_out() {
+    let cue = WashoutParams::default().rate_scale[1] * 3f64.to_radians();
+    let (coupled, coupled_end) = rotation(0.0);
+    let (decoupled, decoupled_end) = rotation(1.0);
+    assert!(
+        coupled < 0.1 * cue,
+        "coupled: felt {coupled} of {cue} rad/s"
+    );
+    assert!(
+        decoupled > 0.5 * cue,
+        "decoupled: felt {decoupled} of {cue} rad/s"
+    );
+    assert!(
+        coupled_end < 0.01 && decoupled_end < 0.01,
+        "θ left {coupled_end}, {decoupled_end}"
+    );
+}

@@ -188,11 +188,15 @@ proptest! {
         all_legs in any::<bool>(),
         unit_lf in any::<bool>(),
         smooth in any::<bool>(),
+        decoupled in any::<bool>(),
     ) {
         let mut params = params;
         if smooth {
             params.brake_band_mps = 0.05;
             params.brake_boundary_accel_mps2 = 0.5;
+        }
+        if decoupled {
+            params.rotation_decoupling_s = 1.0;
         }
         if all_legs {
             params.limit_prediction = LimitPrediction::AllLegs;
@@ -221,11 +225,15 @@ proptest! {
         sign in prop_oneof![Just(-1.0), Just(1.0)],
         params in presets(),
         smooth in any::<bool>(),
+        decoupled in any::<bool>(),
     ) {
         let mut params = params;
         if smooth {
             params.brake_band_mps = 0.05;
             params.brake_boundary_accel_mps2 = 0.5;
+        }
+        if decoupled {
+            params.rotation_decoupling_s = 1.0;
         }
         let mut p = pipeline(params);
         let mut c = Checker::new(&p, params.tilt_rate_limit_radps);
@@ -246,7 +254,15 @@ proptest! {
 /// angles wrapping: every limit holds.
 #[test]
 fn inverted_flight_and_wrapping_angles_stay_inside() {
-    for params in [WashoutParams::table_v(), WashoutParams::default()] {
+    let decoupled = WashoutParams {
+        rotation_decoupling_s: 1.0,
+        ..WashoutParams::default()
+    };
+    for params in [
+        WashoutParams::table_v(),
+        WashoutParams::default(),
+        decoupled,
+    ] {
         let mut p = pipeline(params);
         let mut c = Checker::new(&p, params.tilt_rate_limit_radps);
         let mut phi = 0.0f64;

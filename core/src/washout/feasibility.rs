@@ -328,7 +328,15 @@ impl Feasibility {
         let f = self.limits.stop_decel_fraction;
         if f < 1.0 {
             // Only the translational accelerations (what the pilot feels as specific force);
-            // the legs keep their full acceleration for a rotation's onset.
+            // the legs keep their full acceleration for a rotation's onset. The planned stop
+            // of this pass (`stoppable`) then decelerates at f² of Table I, not f: a stricter
+            // plan than the full pass keeps, deliberately. Cutting only the step's limit (the
+            // plan at f) was measured on `motiond-2`: the gentle pass fails less, but the
+            // states it keeps must be braked harder later; steps whose felt specific force
+            // changes by more than 0.5 m/s²: C172 turbulence y 28 → 165 (largest 1.7 → 4.1
+            // m/s²), F-16 z 62 → 309, split-S x 1372 → 1760 (correlations within 0.03). A
+            // middle pass at half the step limit before the full one was no better either
+            // (C172 y 28 → 77, split-S z largest 2.6 → 3.0 m/s², split-S x largest 4.7 → 2.4).
             let mut gentle = *self;
             let lim = &mut gentle.limits;
             lim.translational_accel_mps2 = lim.translational_accel_mps2.map(|a| a * f);

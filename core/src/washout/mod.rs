@@ -10,6 +10,7 @@
 //! | low-pass filter (x, y) | [`low_pass`] |
 //! | body to inertial transformation, high- and low-frequency; sum | [`body_to_inertial`] |
 //! | signal-shaping network; artificial yaw signal `f''_i,z = −gψ` | [`signal_shaping`] |
+//! | (departure, opt-in) the shaping network's error with the rotation cue lagged | [`tilt_decoupling`] |
 //! | inertial to body transformation (tilt rates) | [`tilt_rates`] |
 //! | scale airplane angular rates; sum of airplane and tilt rates | [`rate_scaling`] |
 //! | transformation to Euler rates; integration to ψ, θ, φ | [`euler_rates`] |
@@ -31,6 +32,7 @@ pub mod params;
 pub mod projection;
 pub mod rate_scaling;
 pub mod signal_shaping;
+pub mod tilt_decoupling;
 pub mod tilt_rates;
 pub mod translational_washout;
 pub mod trim;

@@ -264,6 +264,12 @@ pub struct WashoutParams {
     /// a number, or `"none"` (a missing key keeps the preset's value).
     #[serde(default, with = "super::optional_limit")]
     pub tilt_rate_limit_radps: Option<f64>,
+    /// Tilt-loop decoupling time constant, s (departure, opt-in; 0 = the seed, every preset):
+    /// the signal-shaping network's error signals see the attitude the rotational channel adds
+    /// to the loop's own tilt through a first-order lag of this time constant, so the loop no
+    /// longer cancels pitch- and roll-rate cues faster than that (`washout::tilt_decoupling`).
+    #[serde(default)]
+    pub rotation_decoupling_s: f64,
     /// Time constant of the first-order input filter on the host's specific force, rates
     /// and rate derivatives, s (departure; 0 = off, the seed). Removes the staircase of a
     /// 30–120 Hz host at the cost of `τ` of delay.
@@ -425,6 +431,7 @@ impl WashoutParams {
             rate_derivative_tau_s: default_rate_derivative_tau(),
             limit_prediction: LimitPrediction::AppendixA,
             tilt_rate_limit_radps: None,
+            rotation_decoupling_s: 0.0,
             input_filter_tau_s: 0.0,
             high_pass_x: TranslationalHighPass::OFF,
             high_pass_y: TranslationalHighPass::OFF,
@@ -543,6 +550,7 @@ impl WashoutParams {
             rate_derivative_tau_s: 0.05,
             limit_prediction: LimitPrediction::AppendixA,
             tilt_rate_limit_radps: Some(0.05235987755982989),
+            rotation_decoupling_s: 0.0,
             input_filter_tau_s: 0.02,
             high_pass_x: TranslationalHighPass {
                 gain: 0.07550608833475082,
@@ -657,6 +665,8 @@ impl WashoutParams {
                 max: 1.0,
             });
         }
+        finite("rotation_decoupling_s", self.rotation_decoupling_s)?;
+        non_negative("rotation_decoupling_s", self.rotation_decoupling_s)?;
         if let Some(v) = self.tilt_rate_limit_radps {
             positive("tilt_rate_limit_radps", v)?;
         }
@@ -680,7 +690,7 @@ impl WashoutParams {
         let s = self;
         let (hp, lx, ly) = (&s.vertical_high_pass, &s.low_pass_x, &s.low_pass_y);
         let (sp, sr, sy) = (&s.shaping_pitch, &s.shaping_roll, &s.shaping_yaw);
-        let bounds: [(&'static str, f64, f64, f64); 44] = [
+        let bounds: [(&'static str, f64, f64, f64); 45] = [
             ("vertical_high_pass.k_z1", hp.k_z1, 0.0, 5.0),
             ("vertical_high_pass.k_z2", hp.k_z2, 0.05, 20.0),
             ("vertical_high_pass.xi_z1", hp.xi_z1, 0.0, 10.0),
@@ -714,6 +724,7 @@ impl WashoutParams {
                 10.0,
             ),
             ("brake_band_mps", s.brake_band_mps, 0.0, 10.0),
+            ("rotation_decoupling_s", s.rotation_decoupling_s, 0.0, 100.0),
             (
                 "brake_boundary_accel_mps2",
                 s.brake_boundary_accel_mps2,

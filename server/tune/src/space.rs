@@ -113,7 +113,7 @@ pub fn all() -> Vec<Param> {
 
 /// Opt-in parameters: not in the default space (so a tune command's result does not change
 /// with them), tuned only when named with `--param` (with `default` for the rest of the
-/// space). Both are 0 (off, the seed's law) in every preset.
+/// space). Each is 0 (off, the seed) in every preset.
 pub fn opt_in() -> Vec<Param> {
     vec![
         param!(
@@ -131,6 +131,14 @@ pub fn opt_in() -> Vec<Param> {
             Linear,
             "smooth braking: deceleration of the braking boundary, m/s² (0 = the acceleration limit, the seed)",
             brake_boundary_accel_mps2
+        ),
+        param!(
+            "rotation_decoupling_s",
+            0.0,
+            5.0,
+            Linear,
+            "tilt-loop decoupling: lag through which the shaping network sees the rotation cue, s (0 = the seed)",
+            rotation_decoupling_s
         ),
     ]
 }
