@@ -327,3 +327,43 @@ fn tilt_decoupling_keeps_a_rotation_cue_and_still_washes_the_angle_out() {
         "θ left {coupled_end}, {decoupled_end}"
     );
 }
+
+/// Switching the decoupling on in flight (`set_params`, as the engine's parameter change
+/// does) starts from the seed's error: no step in the tilt. A sustained 0.15 g surge at
+/// 500 Hz, tilted in for 20 s with τ = 0, then τ = 1 s: the largest change of the pitch
+/// rate from one step to the next after the switch, against the same run without it
+/// (4e-11 rad/s). Without the tracking while off the switch stepped θ̇ by 0.0071 rad/s in one
+/// step (the loop's own tilt at 0 against the whole tilt).
+#[test]
+fn switching_the_decoupling_on_in_flight_steps_nothing() {
+    let run = |switch: bool| -> f64 {
+        let mut p = MotionPipeline::new(
+            Geometry::langley_default(),
+            WashoutParams::default(),
+            CentroidOffsets::default(),
+            500.0,
+        )
+        .unwrap();
+        let s = state(nose_up(0.15), [0.0; 3]);
+        for _ in 0..10_000 {
+            p.step(&s);
+        }
+        if switch {
+            let on = WashoutParams {
+                rotation_decoupling_s: 1.0,
+                ..WashoutParams::default()
+            };
+            p.set_params(on).unwrap();
+        }
+        let rates: Vec<f64> = (0..500).map(|_| p.step(&s).pose_rates[4]).collect();
+        rates
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max)
+    };
+    let (without, with) = (run(false), run(true));
+    assert!(
+        with <= without + 1e-6,
+        "largest one-step change of θ̇: {with} against {without} rad/s"
+    );
+}
