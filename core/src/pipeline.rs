@@ -152,7 +152,8 @@ pub struct PipelineOutput {
     pub braking_limits: PredictedLimits,
     /// Inertial tilt rates from the signal-shaping network `[φ̇_T, θ̇_T, ψ̇_T]`, rad/s.
     pub tilt_rates_radps: [f64; 3],
-    /// Specific-force error signals `[f*_i,x, f*_i,y]`, m/s².
+    /// Specific-force error signals `[f*_i,x, f*_i,y]` the signal-shaping network was given,
+    /// m/s² (with `rotation_decoupling_s > 0`, those of the decoupled attitude).
     pub error_mps2: [f64; 2],
     /// Inertial acceleration commands before washout `[f_i,x, f_i,y, f_i,z]`, m/s².
     pub f_i_mps2: [f64; 3],
