@@ -148,6 +148,12 @@ impl Recorder {
     }
 }
 
+/// Rounding allowed on Table I's pose ranges, m or rad (as the replay's fidelity check and
+/// the length range's 1e-9 m): a command the output limiter moved by less than its 1 µm
+/// report threshold is solved back to a pose (Newton–Raphson) that can sit 3e-13 rad past a
+/// range the washout's pose met exactly (seen at φ = 22° on an aggressive flight).
+const POSE_RANGE_SLACK: f64 = 1e-9;
+
 /// Limits the checks compare against.
 #[derive(Debug, Clone, Copy)]
 pub struct CheckLimits {
@@ -352,7 +358,8 @@ impl Checks {
         }
         for (k, r) in l.standard.position.iter().enumerate() {
             if self.pose_min[k].is_finite()
-                && !(r.contains(self.pose_min[k]) && r.contains(self.pose_max[k]))
+                && (self.pose_min[k] < r.neg - POSE_RANGE_SLACK
+                    || self.pose_max[k] > r.pos + POSE_RANGE_SLACK)
             {
                 v.push(format!(
                     "{} excursion {:.4}…{:.4} outside Table I [{:.4}, {:.4}]",
@@ -526,6 +533,23 @@ mod tests {
         );
         c.observe(0.5, 2.0, &pose, &[f64::NAN; 6], None, false);
         assert_eq!(c.faults().len(), 2);
+    }
+
+    #[test]
+    fn a_pose_on_a_table_i_bound_passes_to_rounding_and_fails_past_it() {
+        let phi_max = StandardLimits::table_i().position[5].pos;
+        let at = |phi: f64| {
+            let mut c = Checks::new(limits());
+            let pose = Pose {
+                phi,
+                ..Pose::NEUTRAL
+            };
+            c.observe(0.0, 2.0, &pose, &[3.0; 6], None, true);
+            c.violations()
+        };
+        assert!(at(phi_max + 3e-13).is_empty(), "{:?}", at(phi_max + 3e-13));
+        assert_eq!(at(phi_max + 1e-6).len(), 1, "{:?}", at(phi_max + 1e-6));
+        assert!(at(-phi_max - 3e-13).is_empty());
     }
 
     #[test]
