@@ -418,8 +418,8 @@ impl MotionPipeline {
         if tau_d > 0.0 {
             self.decoupling.advance(tilt.theta, tilt.phi, h);
         } else {
-            // Off, the loop's view is the whole attitude: switched on later (a parameter
-            // change in flight) it starts from the seed's error, without a step.
+            // Off, the loop's view is the whole attitude: switched on later (`set_params`
+            // mid-flight) it starts from the seed's error, without a step.
             self.decoupling.set_tilt(a.theta, a.phi);
         }
         let scaled =

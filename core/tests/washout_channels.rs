@@ -328,8 +328,8 @@ fn tilt_decoupling_keeps_a_rotation_cue_and_still_washes_the_angle_out() {
     );
 }
 
-/// Switching the decoupling on in flight (`set_params`, as the engine's parameter change
-/// does) starts from the seed's error: no step in the tilt. A sustained 0.15 g surge at
+/// Switching the decoupling on mid-flight (`MotionPipeline::set_params`, which keeps the
+/// state) starts from the seed's error: no step in the tilt. A sustained 0.15 g surge at
 /// 500 Hz, tilted in for 20 s with τ = 0, then τ = 1 s: the largest change of the pitch
 /// rate from one step to the next after the switch, against the same run without it
 /// (4e-11 rad/s). Without the tracking while off the switch stepped θ̇ by 0.0071 rad/s in one
