@@ -9,13 +9,23 @@ use nalgebra::Vector3;
 const RATE: f64 = 100.0;
 
 fn pipeline(params: WashoutParams) -> MotionPipeline {
+    pipeline_at(params, RATE)
+}
+
+fn pipeline_at(params: WashoutParams, rate_hz: f64) -> MotionPipeline {
     MotionPipeline::new(
         Geometry::langley_default(),
         params,
         CentroidOffsets::default(),
-        RATE,
+        rate_hz,
     )
     .unwrap()
+}
+
+/// At 500 Hz, the rate the default preset is tuned for (its pitch loop is too stiff for
+/// 100 Hz).
+fn pipeline_500(params: WashoutParams) -> MotionPipeline {
+    pipeline_at(params, 500.0)
 }
 
 fn state(f: [f64; 3], w: [f64; 3]) -> AircraftState {
@@ -283,13 +293,7 @@ fn rotation(tau_s: f64) -> (f64, f64) {
         rotation_decoupling_s: tau_s,
         ..WashoutParams::default()
     };
-    let mut p = MotionPipeline::new(
-        Geometry::langley_default(),
-        params,
-        CentroidOffsets::default(),
-        RATE_500,
-    )
-    .unwrap();
+    let mut p = pipeline_500(params);
     let mut run = |s: &AircraftState, seconds: f64| -> Vec<PipelineOutput> {
         (0..(seconds * RATE_500) as usize)
             .map(|_| p.step(s))
@@ -337,13 +341,7 @@ fn tilt_decoupling_keeps_a_rotation_cue_and_still_washes_the_angle_out() {
 #[test]
 fn switching_the_decoupling_on_in_flight_steps_nothing() {
     let run = |switch: bool| -> f64 {
-        let mut p = MotionPipeline::new(
-            Geometry::langley_default(),
-            WashoutParams::default(),
-            CentroidOffsets::default(),
-            500.0,
-        )
-        .unwrap();
+        let mut p = pipeline_500(WashoutParams::default());
         let s = state(nose_up(0.15), [0.0; 3]);
         for _ in 0..10_000 {
             p.step(&s);
