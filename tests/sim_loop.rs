@@ -251,6 +251,35 @@ fn demo_in_process_flies_without_fault_or_violation() {
     let _ = std::fs::remove_dir_all(&plots);
 }
 
+/// A park while a leg rides its stroke end: at the end of the 737 turns in turbulence (a
+/// hold-out flight) leg 2 is at 4.1302 m, still moving out at 0.03 m/s, when the demo parks.
+/// The park's coast carried it on past the stroke and the limiter shaped 145 ticks; through
+/// the engine's park stage, none.
+#[test]
+fn demo_in_process_parks_a_leg_off_its_stroke_end_without_the_limiter() {
+    let flight = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/validation/jsbsim-737-turns-turbulence.csv"
+    );
+    let (out, stdout) = demo(
+        "inproc-turns",
+        &[
+            "--speed",
+            "50",
+            "--quiet",
+            "--mode",
+            "in-process",
+            "--input",
+            flight,
+        ],
+    );
+    assert!(
+        stdout.contains("the command limiter shaped 0 of"),
+        "{stdout}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn sim_base_starts_parked_and_follows_commands() {
     let (_child, fb, listen) = sim_base(&[]);

@@ -165,6 +165,13 @@ impl Feasibility {
         *self = Feasibility::new(geometry, self.limits, pose);
     }
 
+    /// The history set to the commanded poses `last` and `before` (the one before it), as if
+    /// the stage had passed them: for a stage that takes over a motion commanded elsewhere.
+    pub fn set_history(&mut self, geometry: &Geometry, last: Pose, before: Pose) {
+        self.poses = [last, before];
+        self.lengths = [lengths(geometry, &last), lengths(geometry, &before)];
+    }
+
     /// The limits.
     pub fn limits(&self) -> &FeasibilityLimits {
         &self.limits

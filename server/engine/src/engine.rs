@@ -27,7 +27,9 @@
 
 use motiond_core::cueing::{CueOutput, Cueing, Selected};
 use motiond_core::kinematics::{self, InverseTracker, NewtonOptions};
+use motiond_core::limits::standard::Range;
 use motiond_core::monitor::{FeltCue, PoseMonitor};
+use motiond_core::washout::feasibility::{Feasibility, FeasibilityLimits};
 use motiond_core::{AircraftState, Pose, G};
 
 use crate::following::FollowingBound;
@@ -192,6 +194,15 @@ pub struct Engine<C = Selected> {
     /// The velocity-aware following-error thresholds (issue 14 item 14).
     following: FollowingBound,
     park_lengths: [f64; 6],
+    /// The feasibility stage on the targets of an operator's park that coasts out of the cue
+    /// (while parking; `None` otherwise): the coast works in pose space, and a leg riding its
+    /// stroke end when the park starts would coast on past it into the limiter.
+    park_stage: Option<Feasibility>,
+    /// The tick the stage may be dropped from, once it passes a target unchanged (the coast
+    /// has decayed by then: three of its time constants after the park).
+    park_stage_until: u64,
+    /// Its limits: the limiter's leg envelope alone.
+    park_stage_limits: FeasibilityLimits,
 }
 
 /// A cross-fade from the old washout's pose to the new one after set-params in hold.
@@ -225,6 +236,22 @@ impl<C: Cueing> Engine<C> {
         let park = sup.park_pose;
         let park_lengths = kinematics::lengths(&params.geometry, &park);
         let fade_ticks = params.fade_ticks();
+        // Only the limiter's own envelope (stroke, velocity, acceleration, braking-aware, its
+        // stop planned at the full acceleration): the stage acts exactly where the limiter
+        // would, slowing the motion along its direction instead of leg by leg, and a park
+        // takes as long as the limiter would make it.
+        let unbounded = Range {
+            neg: f64::NEG_INFINITY,
+            pos: f64::INFINITY,
+        };
+        let park_stage_limits = FeasibilityLimits {
+            legs: lim,
+            translational_velocity_mps: [f64::INFINITY; 3],
+            translational_accel_mps2: [f64::INFINITY; 3],
+            angle_ranges: [unbounded; 3],
+            angle_accel_radps2: [f64::INFINITY; 3],
+            stop_decel_fraction: 1.0,
+        };
         Ok(Engine {
             dt_ns: (1e9 / params.rate_hz) as u64,
             cueing,
@@ -274,6 +301,9 @@ impl<C: Cueing> Engine<C> {
                 params.dt_s(),
             ),
             park_lengths,
+            park_stage: None,
+            park_stage_until: 0,
+            park_stage_limits,
             params,
         })
     }
@@ -363,10 +393,24 @@ impl<C: Cueing> Engine<C> {
             {
                 Err(AckError::Rejected(Rejection::CauseActive))
             }
-            ControlRequest::Command(cmd) => self
-                .supervisor
-                .command(self.last_tick, cmd, self.feedback_fresh() && self.live)
-                .map_err(AckError::Rejected),
+            ControlRequest::Command(cmd) => {
+                let r = self
+                    .supervisor
+                    .command(self.last_tick, cmd, self.feedback_fresh() && self.live)
+                    .map_err(AckError::Rejected);
+                if r.is_ok() && self.supervisor.coasting() && self.park_stage.is_none() {
+                    // The stage takes over from the last two targets, which the limiter
+                    // passed (the washout's, inside the same envelope).
+                    let [last, before] = self.supervisor.last_targets();
+                    let g = &self.params.geometry;
+                    let mut stage = Feasibility::new(g, self.park_stage_limits, last);
+                    stage.set_history(g, last, before);
+                    self.park_stage = Some(stage);
+                    let coast = self.params.supervisor().park_coast_ticks;
+                    self.park_stage_until = self.last_tick + 3 * coast.max(1);
+                }
+                r
+            }
             ControlRequest::SetParams(p) => self.set_params(p),
             ControlRequest::SetIntensity(k) => {
                 self.intensity.set(k).map_err(|_| AckError::BadIntensity)
@@ -759,6 +803,28 @@ impl<C: Cueing> Engine<C> {
             }) if pose == target => l,
             _ => kinematics::lengths(&self.params.geometry, &target),
         };
+        if self.supervisor.state() != State::Parking {
+            self.park_stage = None;
+        } else if let Some(stage) = self.park_stage.as_mut() {
+            // A coasting park's target through the feasibility stage (the limiter's envelope,
+            // braking-aware): what the limiter would have to change, the stage slows along
+            // the motion's own direction instead.
+            if target.is_finite() && lengths.iter().all(|l| l.is_finite()) {
+                let st = stage.step(&self.params.geometry, &target, &lengths);
+                if st.acted {
+                    // The pose's own lengths (where the stage projected onto the legs'
+                    // windows its lengths agree with its pose only to the solve's 1e-9 m, and
+                    // the felt cue is the commanded pose's; the limiter takes up the rest).
+                    target = st.pose;
+                    lengths = kinematics::lengths(&self.params.geometry, &target);
+                }
+                // The coast over and the target reached: the ramp to park needs no stage
+                // (the limiter, as for every ramp).
+                if !st.acted && tick >= self.park_stage_until {
+                    self.park_stage = None;
+                }
+            }
+        }
         if !target.is_finite() || !lengths.iter().all(|l| l.is_finite()) {
             self.supervisor
                 .raise(tick, FaultCause::NonFinite(NonFiniteSource::Target));

@@ -713,6 +713,16 @@ impl Supervisor {
         target
     }
 
+    /// The park is coasting out of the cue ([`Motion::Coast`]).
+    pub fn coasting(&self) -> bool {
+        matches!(self.motion, Motion::Coast { .. })
+    }
+
+    /// The last two targets `[last, before]`.
+    pub fn last_targets(&self) -> [Pose; 2] {
+        [self.last_target, self.prev_target]
+    }
+
     /// Report whether the limited commands have caught up with the target and are at rest;
     /// a finished park becomes Parked only then.
     pub fn settled(&mut self, tick: u64, settled: bool) {
