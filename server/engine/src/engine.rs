@@ -201,8 +201,6 @@ pub struct Engine<C = Selected> {
     /// The tick the stage may be dropped from, once it passes a target unchanged (the coast
     /// has decayed by then: three of its time constants after the park).
     park_stage_until: u64,
-    /// Its limits: the limiter's leg envelope alone.
-    park_stage_limits: FeasibilityLimits,
 }
 
 /// A cross-fade from the old washout's pose to the new one after set-params in hold.
@@ -236,22 +234,6 @@ impl<C: Cueing> Engine<C> {
         let park = sup.park_pose;
         let park_lengths = kinematics::lengths(&params.geometry, &park);
         let fade_ticks = params.fade_ticks();
-        // Only the limiter's own envelope (stroke, velocity, acceleration, braking-aware, its
-        // stop planned at the full acceleration): the stage acts exactly where the limiter
-        // would, slowing the motion along its direction instead of leg by leg, and a park
-        // takes as long as the limiter would make it.
-        let unbounded = Range {
-            neg: f64::NEG_INFINITY,
-            pos: f64::INFINITY,
-        };
-        let park_stage_limits = FeasibilityLimits {
-            legs: lim,
-            translational_velocity_mps: [f64::INFINITY; 3],
-            translational_accel_mps2: [f64::INFINITY; 3],
-            angle_ranges: [unbounded; 3],
-            angle_accel_radps2: [f64::INFINITY; 3],
-            stop_decel_fraction: 1.0,
-        };
         Ok(Engine {
             dt_ns: (1e9 / params.rate_hz) as u64,
             cueing,
@@ -303,7 +285,6 @@ impl<C: Cueing> Engine<C> {
             park_lengths,
             park_stage: None,
             park_stage_until: 0,
-            park_stage_limits,
             params,
         })
     }
@@ -403,7 +384,8 @@ impl<C: Cueing> Engine<C> {
                     // passed (the washout's, inside the same envelope).
                     let [last, before] = self.supervisor.last_targets();
                     let g = &self.params.geometry;
-                    let mut stage = Feasibility::new(g, self.park_stage_limits, last);
+                    let limits = park_stage_limits(*self.limiter.params());
+                    let mut stage = Feasibility::new(g, limits, last);
                     stage.set_history(g, last, before);
                     self.park_stage = Some(stage);
                     let coast = self.params.supervisor().park_coast_ticks;
@@ -976,6 +958,25 @@ impl<C: Cueing> Engine<C> {
             params: *self.cueing.params(),
             beat_ns,
         }
+    }
+}
+
+/// The limits of the coasting park's feasibility stage: the limiter's own envelope alone
+/// (stroke, velocity, acceleration, braking-aware, its stop planned at the full
+/// acceleration), so the stage acts exactly where the limiter would, slowing the motion along
+/// its direction instead of leg by leg, and a park takes as long as the limiter would make it.
+fn park_stage_limits(legs: LimiterParams) -> FeasibilityLimits {
+    let unbounded = Range {
+        neg: f64::NEG_INFINITY,
+        pos: f64::INFINITY,
+    };
+    FeasibilityLimits {
+        legs,
+        translational_velocity_mps: [f64::INFINITY; 3],
+        translational_accel_mps2: [f64::INFINITY; 3],
+        angle_ranges: [unbounded; 3],
+        angle_accel_radps2: [f64::INFINITY; 3],
+        stop_decel_fraction: 1.0,
     }
 }
 
