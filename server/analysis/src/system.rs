@@ -6,8 +6,9 @@
 //! The OMCT sees nothing of the engine but its commanded lengths (the felt cue is rebuilt
 //! from them by [`crate::felt`]). Each point starts from the engine engaged at neutral with
 //! its washout at rest (a copy of one engine engaged once), so a point's result
-//! does not depend on the points run before it. The host-loss fade brings the cue in over
-//! the first `host_watchdog.fade_s` of the run, inside the OMCT's own input ramp.
+//! does not depend on the points run before it. The engine's fade brings the cue in over
+//! the first `host_watchdog.fade_s` of the run (on the washout's input), inside the OMCT's
+//! own input ramp.
 
 use motiond_config::Config;
 use motiond_core::washout::WashoutParams;

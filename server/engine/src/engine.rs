@@ -32,9 +32,10 @@ use motiond_core::monitor::{FeltCue, PoseMonitor};
 use motiond_core::washout::feasibility::{Feasibility, FeasibilityLimits};
 use motiond_core::{AircraftState, Pose, G};
 
+use crate::coast::Coast;
 use crate::following::FollowingBound;
 use crate::host_events::{Gate, HostEventParams, HostEvents};
-use crate::intensity::{Intensity, BLEND_S};
+use crate::intensity::{scale_about_level, Intensity, BLEND_S};
 use crate::limiter_activity::{LimiterActivity, LimiterCounts, RECOVERY_WINDOW_S, STALL_PERIODS};
 use crate::messages::{
     Ack, AckError, ControlMsg, ControlRequest, DriverCommand, FeedbackInput, HostInput,
@@ -43,6 +44,7 @@ use crate::messages::{
 pub use crate::params::{park_pose_at, EngineError, EngineParams, MEASURED_TOLERANCE_M};
 use crate::seed::FeedbackSeed;
 use crate::supervisor::{min_jerk, PARK_TOLERANCE_M};
+use crate::supervisor::{PARK_COAST_MAX_WAY, PARK_COAST_S};
 use crate::{
     Command, CueFade, FaultCause, Health, Limiter, LimiterParams, NonFiniteSource, Rejection,
     State, Supervisor,
@@ -143,6 +145,15 @@ pub struct Engine<C = Selected> {
     supervisor: Supervisor,
     limiter: Limiter,
     fade: CueFade,
+    /// The fade-in in progress acts on the washout's input (a fade-in from a washout at rest
+    /// outside the hold mode), not on its pose: see [`Engine::washout`].
+    fade_on_input: bool,
+    /// The fade-out in progress: the last targets coasting into the ramp to neutral, and the
+    /// fade's ramp variable when it started (the gain runs down from there).
+    fade_out: Option<(Coast, f64)>,
+    /// The feasibility stage on the fade-out's targets while its coast decays (`None`
+    /// otherwise), as the park's.
+    fade_stage: Option<Feasibility>,
     fade_ticks: u64,
     last_host_count: u64,
     last_feedback_count: u64,
@@ -151,8 +162,11 @@ pub struct Engine<C = Selected> {
     inverse_failed: bool,
     overrun_streak: u64,
     driver_fault_bits: u32,
-    /// The supervisor's target pose of the last tick, and its six lengths (computed once).
+    /// The target pose of the last tick (after any feasibility stage of the engine's), and
+    /// its six lengths (computed once).
     pose_cmd: Pose,
+    /// The target pose of the tick before: with `pose_cmd`, the motion a fade-out coasts on.
+    pose_cmd_before: Pose,
     lengths_target: [f64; 6],
     /// The command sent (after the limiter).
     lengths_cmd: [f64; 6],
@@ -243,6 +257,9 @@ impl<C: Cueing> Engine<C> {
             supervisor: Supervisor::new(sup),
             limiter: Limiter::new(lim, park_lengths),
             fade: CueFade::new(fade_ticks),
+            fade_on_input: false,
+            fade_out: None,
+            fade_stage: None,
             fade_ticks,
             last_host_count: 0,
             last_feedback_count: 0,
@@ -252,6 +269,7 @@ impl<C: Cueing> Engine<C> {
             overrun_streak: 0,
             driver_fault_bits: 0,
             pose_cmd: park,
+            pose_cmd_before: park,
             lengths_target: park_lengths,
             lengths_cmd: park_lengths,
             felt_monitor: PoseMonitor::new(1.0 / params.rate_hz, Pose::NEUTRAL),
@@ -606,6 +624,7 @@ impl<C: Cueing> Engine<C> {
             let pose = self.pose_meas.unwrap_or(Pose::NEUTRAL);
             self.cmd_tracker.reset(pose);
             self.pose_cmd = pose;
+            self.pose_cmd_before = pose;
             self.following.reset();
             self.live = true;
             self.stopping = true;
@@ -701,6 +720,8 @@ impl<C: Cueing> Engine<C> {
             self.washout(inp.tick, hold, probe)
         } else {
             self.fade.reset();
+            self.fade_out = None;
+            self.fade_stage = None;
             self.reset_cueing();
             self.params_blend = None;
             Pose::NEUTRAL
@@ -709,6 +730,24 @@ impl<C: Cueing> Engine<C> {
     }
 
     /// The washout's pose of this tick, faded by the host-loss watchdog (engaged or hold).
+    ///
+    /// How the cue fades, so that neither way needs the output limiter:
+    /// - *In*: from a washout at rest (reset at zero gain). Outside the hold mode the fade
+    ///   scales the washout's *input* around the 1 g level-flight state (as the master
+    ///   intensity does), so the pose commanded is the washout's own and every limit its
+    ///   feasibility stage holds (the legs' envelope, Table I, the tilt rate) holds through
+    ///   the fade-in as well. Begun in the hold mode (the trim's, the cab still but for the
+    ///   trim tilt), it scales the pose around neutral.
+    /// - *Out* (the host lost, or a host event): the last targets coast into the
+    ///   minimum-jerk ramp to neutral over the fade ([`Coast`], as an operator's park leaves
+    ///   the cue), the coast through a feasibility stage with the limiter's envelope; the
+    ///   washout runs on (the last normal sample, or level flight) but no longer moves the
+    ///   cab. A fade-out runs to zero before the cue fades in again.
+    ///
+    /// Scaling the pose instead, the gain's slope times a pose that moves fast adds leg speed
+    /// and acceleration the pose itself did not have: a host starting in a manoeuvre of
+    /// ±1.6 m/s² and 11°/s made the limiter act on 241 ticks of the fade-in; the host lost 5 s
+    /// into it, on 281 ticks of the fade-out (`server/engine/tests/host_events.rs`).
     fn washout<P: TickProbe<C::Output>>(&mut self, tick: u64, hold: bool, probe: &mut P) -> Pose {
         if self.cueing.hold() != hold {
             self.cueing.set_hold(hold);
@@ -721,14 +760,37 @@ impl<C: Cueing> Engine<C> {
         if self.fade.is_zero() && self.cueing_stepped {
             self.reset_cueing();
         }
+        if self.fade.is_zero() {
+            self.fade_out = None;
+        }
+        // A fade-out runs to zero: until then an open gate changes nothing.
+        let gate = match (gate, self.fade_out.is_some()) {
+            (Gate::Open, true) => Gate::Closed(self.input.unwrap_or(AircraftState::level())),
+            (g, _) => g,
+        };
+        let open = matches!(
+            (self.host_live, self.input, gate),
+            (true, Some(_), Gate::Open)
+        );
+        if open && self.fade.is_zero() {
+            // A fade-in from rest.
+            self.fade_on_input = !hold;
+        } else if !open && !self.fade.is_zero() && self.fade_out.is_none() {
+            self.start_fade_out(tick);
+        }
         let (out, gain) = match (self.host_live, self.input, gate) {
-            (true, Some(state), Gate::Open) => (
-                self.cueing.step(&self.intensity.apply(&state)),
-                self.fade.step(true),
-            ),
+            (true, Some(state), Gate::Open) => {
+                let g = self.fade.step(true);
+                let input = self.intensity.apply(&state);
+                if self.fade_on_input {
+                    (self.cueing.step(&scale_about_level(&input, g)), 1.0)
+                } else {
+                    (self.cueing.step(&input), g)
+                }
+            }
             (true, Some(_), Gate::Closed(held)) if !self.fade.is_zero() => (
                 self.cueing.step(&self.intensity.apply(&held)),
-                self.fade.step(false),
+                self.fade_down(tick),
             ),
             _ if self.fade.is_zero() => {
                 self.reset_cueing();
@@ -736,7 +798,7 @@ impl<C: Cueing> Engine<C> {
             }
             _ => (
                 self.cueing.step(&AircraftState::level()),
-                self.fade.step(false),
+                self.fade_down(tick),
             ),
         };
         self.cueing_stepped = true;
@@ -751,8 +813,67 @@ impl<C: Cueing> Engine<C> {
             lengths_m: out.lengths_m().copied(),
             felt,
         });
-        let pose = scale_pose(&cue_pose, gain);
+        let pose = match self.fade_out {
+            Some((coast, _)) => coast.pose(tick),
+            None => scale_pose(&cue_pose, gain),
+        };
         self.blend_params(tick, pose)
+    }
+
+    /// The fade-out from the last two targets commanded: their coast into the ramp to
+    /// neutral, the coast through a feasibility stage (see [`Engine::washout`]). The ramp
+    /// takes the fade's time, or longer where the legs need it: the minimum-jerk profile
+    /// peaks at 1.875 d/T in speed and 5.77 d/T² in acceleration over a way d, and a cab far
+    /// from neutral (d up to the 1.5 m stroke) would need more than the 0.61 m/s and 0.6 g
+    /// of the legs in 2 s. `d` is the largest leg's way from the last target to neutral plus
+    /// what the coast adds (the fastest leg's speed over the coast's time constant), and the
+    /// ramp keeps within [`FADE_OUT_LIMIT_FRACTION`] of both limits.
+    fn start_fade_out(&mut self, tick: u64) {
+        let (last, before) = (self.pose_cmd, self.pose_cmd_before);
+        let g = &self.params.geometry;
+        let (from, to) = (
+            kinematics::lengths(g, &last),
+            kinematics::lengths(g, &Pose::NEUTRAL),
+        );
+        let speed = self.limiter.velocities();
+        let way = (0..6).fold(0.0f64, |m, i| m.max((from[i] - to[i]).abs()))
+            + speed.iter().fold(0.0f64, |m, v| m.max(v.abs())) * PARK_COAST_S;
+        // A non-finite way (not reachable from a finite command): the most a coast adds.
+        let way = if way.is_finite() {
+            way
+        } else {
+            PARK_COAST_MAX_WAY[0]
+        };
+        let lim = *self.limiter.params();
+        let f = FADE_OUT_LIMIT_FRACTION;
+        let t_s = (1.875 * way / (f * lim.velocity_limit_mps))
+            .max((10.0 / 3f64.sqrt() * way / (f * lim.accel_limit_mps2)).sqrt());
+        let ticks = self.fade_ticks.max((t_s / lim.dt_s).ceil() as u64);
+        let coast = Coast::out_of(
+            last,
+            before,
+            Pose::NEUTRAL,
+            tick,
+            ticks,
+            self.params.supervisor().park_coast_ticks,
+        );
+        let mut stage = Feasibility::new(g, park_stage_limits(lim), last);
+        stage.set_history(g, last, before);
+        self.fade_out = Some((coast, self.fade.ramp()));
+        self.fade_stage = Some(stage);
+    }
+
+    /// One tick of the fade-out: the fade's gain follows its coast's ramp, one tick ahead
+    /// (as the fade's own step down: at zero on the ramp's last tick, whose pose is within
+    /// `10/n³` of neutral, and the cue at rest from the next).
+    fn fade_down(&mut self, tick: u64) -> f64 {
+        match self.fade_out {
+            Some((coast, from)) => {
+                self.fade.set_ramp(from * coast.remaining(tick + 1));
+                self.fade.gain()
+            }
+            None => self.fade.step(false),
+        }
     }
 
     /// The washout back to rest; the felt cue's history is no longer its own.
@@ -802,9 +923,26 @@ impl<C: Cueing> Engine<C> {
                 }
                 // The coast over and the target reached: the ramp to park needs no stage
                 // (the limiter, as for every ramp).
-                if !st.acted && tick >= self.park_stage_until {
+                if tick >= self.park_stage_until {
                     self.park_stage = None;
                 }
+            }
+        }
+        let cue_state = matches!(self.supervisor.state(), State::Engaged | State::Hold);
+        // The fade-out's coast through the limiter's envelope, as the park's; dropped once the
+        // coast has decayed (a ramp from there, as every ramp the limiter's) or the cue left.
+        let coasting = self
+            .fade_out
+            .is_some_and(|(c, _)| tick < c.coast_decayed_at());
+        if !(cue_state && coasting) {
+            self.fade_stage = None;
+        }
+        let finite = target.is_finite() && lengths.iter().all(|l| l.is_finite());
+        if let Some(stage) = self.fade_stage.as_mut().filter(|_| finite) {
+            let st = stage.step(&self.params.geometry, &target, &lengths);
+            if st.acted {
+                target = st.pose;
+                lengths = kinematics::lengths(&self.params.geometry, &target);
             }
         }
         if !target.is_finite() || !lengths.iter().all(|l| l.is_finite()) {
@@ -826,6 +964,7 @@ impl<C: Cueing> Engine<C> {
             .iter()
             .zip(lengths.iter())
             .all(|(c, l)| (c - l).abs() <= PASSED_TOLERANCE_M);
+        self.pose_cmd_before = self.pose_cmd;
         self.pose_cmd = target;
         self.lengths_cmd = cmd;
         // Parked means measured at park too, not only commanded there.
@@ -960,6 +1099,10 @@ impl<C: Cueing> Engine<C> {
         }
     }
 }
+
+/// The fraction of the legs' velocity and acceleration limits a fade-out's ramp to neutral
+/// keeps within (the rest for the curvature of eq. A1 along the ramp and the coast's speed).
+const FADE_OUT_LIMIT_FRACTION: f64 = 0.8;
 
 /// The limits of the coasting park's feasibility stage: the limiter's own envelope alone
 /// (stroke, velocity, acceleration, braking-aware, its stop planned at the full
@@ -1386,8 +1529,19 @@ pub(crate) mod tests {
         rig.host = None;
         rig.run(10);
         assert!(rig.engine.pose_cmd.theta > 0.9 * tilted);
+        // The fade-out coasts into a ramp to neutral as long as the legs need from 21° of
+        // tilt, where the 0.5 s fade of these settings would turn the cab at up to
+        // 1.875 · 0.37 rad / 0.5 s = 80°/s (the limiter shaped that), never the limiter.
+        let limited = rig.engine.limited_ticks();
+        rig.run(1000);
+        assert!(
+            rig.engine.pose_cmd.theta > 0.01,
+            "{}",
+            rig.engine.pose_cmd.theta
+        );
         rig.run(1000);
         assert!(rig.engine.pose_cmd.theta.abs() < 1e-9);
+        assert_eq!(rig.engine.limited_ticks(), limited);
         assert!(!rig.engine.host_live);
         rig.command(Command::Park).unwrap();
         // 1 s of ramp, then the limiter (0.61 m/s for 0.64 m) catches up.

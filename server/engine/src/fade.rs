@@ -48,6 +48,17 @@ impl CueFade {
     pub fn reset(&mut self) {
         self.ramp = 0.0;
     }
+
+    /// The ramp variable (the gain is its minimum-jerk image).
+    pub fn ramp(&self) -> f64 {
+        self.ramp
+    }
+
+    /// The ramp variable set from outside, clamped into `[0, 1]`: a fade-out whose length
+    /// the engine sets (`crate::engine`, the coast to neutral).
+    pub fn set_ramp(&mut self, ramp: f64) {
+        self.ramp = ramp.clamp(0.0, 1.0);
+    }
 }
 
 #[cfg(test)]

@@ -88,17 +88,23 @@ impl Intensity {
     /// `s` scaled around the 1 g level-flight state: `f → f₀ + k (f − f₀)` with
     /// `f₀ = (0, 0, −g)`, `ω → k ω`, `ω̇ → k ω̇`; the attitude unchanged.
     pub fn apply(&self, s: &AircraftState) -> AircraftState {
-        let k = self.current;
-        if k == 1.0 {
-            return *s;
-        }
-        let level = AircraftState::level().specific_force_mps2;
-        let mut out = *s;
-        out.specific_force_mps2 = level + (s.specific_force_mps2 - level) * k;
-        out.rates_radps = s.rates_radps * k;
-        out.rate_derivs_radps2 = s.rate_derivs_radps2.map(|d| d * k);
-        out
+        scale_about_level(s, self.current)
     }
+}
+
+/// `s` scaled by `k` around the 1 g level-flight state (see [`Intensity::apply`]); `s` itself,
+/// bit for bit, at `k = 1`. The intensity's scaling, and the cue fade's on a fade-in from a
+/// washout at rest (`crate::engine`).
+pub fn scale_about_level(s: &AircraftState, k: f64) -> AircraftState {
+    if k == 1.0 {
+        return *s;
+    }
+    let level = AircraftState::level().specific_force_mps2;
+    let mut out = *s;
+    out.specific_force_mps2 = level + (s.specific_force_mps2 - level) * k;
+    out.rates_radps = s.rates_radps * k;
+    out.rate_derivs_radps2 = s.rate_derivs_radps2.map(|d| d * k);
+    out
 }
 
 #[cfg(test)]

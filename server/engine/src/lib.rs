@@ -19,6 +19,7 @@
 //! - [`following`]: the velocity-aware following-error thresholds;
 //! - [`messages`]: what crosses the engine's boundary (all `Copy`, no heap).
 
+pub mod coast;
 pub mod cueing;
 pub mod engine;
 pub mod fade;

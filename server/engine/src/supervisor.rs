@@ -28,6 +28,8 @@
 
 use motiond_core::Pose;
 
+use crate::coast::{lerp_pose, Coast};
+
 /// A base is "at park" when every measured length is within this of its park length, m
 /// (the limiter then closes the difference, within its limits).
 pub const PARK_TOLERANCE_M: f64 = 3e-3;
@@ -332,22 +334,12 @@ pub enum Motion {
     },
     /// Follow the (faded) washout cue around neutral.
     Cue,
-    /// An operator's park from the cue: the minimum-jerk ramp to `to`, from the last target
-    /// coasting on at its velocity `rate` (per tick), which decays with the time constant
-    /// `coast_ticks`: `lerp(from + rate·τ·(1 − e^(−(k+1)/τ)), to, s(k/ticks))` at tick `k`
-    /// of the ramp. The target's velocity runs on from the cue's, where a ramp from the
-    /// frozen last target stopped it in one tick and left that step to the output limiter
-    /// (on the bundled flight 8 ticks braked at the 0.6 g leg limit, the first 16 ms of the
-    /// park). The coast adds at most `|rate|·τ` (0.2 s of the cue's speed) to the way, and
-    /// depends only on the targets before the park, not on the washout or the host after it.
-    Coast {
-        from: Pose,
-        rate: [f64; 6],
-        to: Pose,
-        start_tick: u64,
-        ticks: u64,
-        coast_ticks: u64,
-    },
+    /// An operator's park from the cue: the last targets coast on into the minimum-jerk ramp
+    /// to the park pose ([`Coast`]). The target's velocity runs on from the cue's, where a
+    /// ramp from the frozen last target stopped it in one tick and left that step to the
+    /// output limiter (on the bundled flight 8 ticks braked at the 0.6 g leg limit, the first
+    /// 16 ms of the park).
+    Coast(Coast),
 }
 
 /// The time constant of an operator's park coasting on at the cue's velocity, s
@@ -368,11 +360,6 @@ pub const PARK_COAST_MAX_WAY: [f64; 6] = [0.122, 0.122, 0.122, 0.1, 0.1, 0.1];
 pub fn min_jerk(tau: f64) -> f64 {
     let t = tau.clamp(0.0, 1.0);
     t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
-}
-
-fn lerp_pose(a: &Pose, b: &Pose, s: f64) -> Pose {
-    let (a, b) = (a.to_array(), b.to_array());
-    Pose::from_array(std::array::from_fn(|i| a[i] + (b[i] - a[i]) * s))
 }
 
 /// The supervisor.
@@ -518,28 +505,16 @@ impl Supervisor {
             (Command::Engage, Engaging | Engaged | Hold) => Ok(()),
             (Command::Park | Command::Shutdown, Engaging | Engaged | Hold) => {
                 if matches!(self.motion, Motion::Cue) {
-                    let (a, b) = (self.last_target.to_array(), self.prev_target.to_array());
-                    let tau = p.park_coast_ticks.max(1) as f64;
-                    let rate = std::array::from_fn(|i| {
-                        let max = PARK_COAST_MAX_WAY[i] / tau;
-                        // A non-finite difference coasts nowhere (clamp keeps NaN).
-                        let d = a[i] - b[i];
-                        if d.is_finite() {
-                            d.clamp(-max, max)
-                        } else {
-                            0.0
-                        }
-                    });
-                    self.motion = Motion::Coast {
-                        from: self.last_target,
-                        rate,
-                        to: p.park_pose,
+                    self.motion = Motion::Coast(Coast::out_of(
+                        self.last_target,
+                        self.prev_target,
+                        p.park_pose,
                         // The tick after the last target's, whether this command comes
-                        // before or after this tick's target: one step of `rate` from it.
-                        start_tick: self.last_tick + 1,
-                        ticks: p.park_ticks.max(1),
-                        coast_ticks: p.park_coast_ticks.max(1),
-                    };
+                        // before or after this tick's target: one step of the coast from it.
+                        self.last_tick + 1,
+                        p.park_ticks,
+                        p.park_coast_ticks,
+                    ));
                 } else {
                     self.ramp(tick, p.park_pose, p.park_ticks);
                 }
@@ -687,22 +662,10 @@ impl Supervisor {
                 }
                 pose
             }
-            Motion::Coast {
-                from,
-                rate,
-                to,
-                start_tick,
-                ticks,
-                coast_ticks,
-            } => {
-                let done = tick.saturating_sub(start_tick);
-                let tau = coast_ticks as f64;
-                let way = tau * (1.0 - (-((done + 1) as f64) / tau).exp());
-                let f = from.to_array();
-                let coasting = Pose::from_array(std::array::from_fn(|i| f[i] + rate[i] * way));
-                let pose = lerp_pose(&coasting, &to, min_jerk(done as f64 / ticks as f64));
-                if done >= ticks {
-                    self.finish_ramp(tick, to);
+            Motion::Coast(coast) => {
+                let pose = coast.pose(tick);
+                if coast.done(tick) {
+                    self.finish_ramp(tick, coast.to());
                 }
                 pose
             }
@@ -715,7 +678,7 @@ impl Supervisor {
 
     /// The park is coasting out of the cue ([`Motion::Coast`]).
     pub fn coasting(&self) -> bool {
-        matches!(self.motion, Motion::Coast { .. })
+        matches!(self.motion, Motion::Coast(_))
     }
 
     /// The last two targets `[last, before]`.

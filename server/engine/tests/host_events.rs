@@ -6,7 +6,7 @@
 use motiond_core::centroid::CentroidOffsets;
 use motiond_core::pipeline::MotionPipeline;
 use motiond_core::washout::WashoutParams;
-use motiond_core::{AircraftState, Geometry, G};
+use motiond_core::{AircraftState, Geometry, Pose, G};
 use motiond_engine::{
     Command, ControlMsg, ControlRequest, Engine, EngineParams, FeedbackInput, HostInput, State,
     TickInput,
@@ -26,6 +26,8 @@ struct Rig {
     host_state: AircraftState,
     host_time: f64,
     last_cmd: [f64; 6],
+    /// The host sends no frame from this time on, s.
+    host_until: f64,
 }
 
 impl Rig {
@@ -41,6 +43,7 @@ impl Rig {
             host_state: AircraftState::level(),
             host_time: 0.0,
             last_cmd,
+            host_until: f64::INFINITY,
         }
     }
 
@@ -52,7 +55,7 @@ impl Rig {
     fn step(&mut self, state: &mut impl FnMut(f64) -> (AircraftState, f64)) -> [f64; 3] {
         let now = 1_000_000_000 + self.tick * DT_NS;
         let frame = (self.t() * self.host_hz).floor() as u64;
-        if frame + 1 != self.host_count {
+        if frame + 1 != self.host_count && self.t() < self.host_until {
             self.host_count = frame + 1;
             self.host_arrival = now;
             (self.host_state, self.host_time) = state(frame as f64 / self.host_hz);
@@ -393,4 +396,161 @@ fn the_limiter_never_acts_on_a_flight_after_the_start() {
     let c = rig.engine.limiter_counts();
     assert_eq!(c.acted_ticks, 0, "{c:?}");
     assert_eq!(rig.engine.limited_ticks(), c.total());
+}
+
+/// A vigorous manoeuvre in turbulence, already under way when the host's first sample comes
+/// (no trim): strong forces and rates at several frequencies.
+fn manoeuvre(t: f64) -> AircraftState {
+    let mut s = AircraftState::level();
+    s.specific_force_mps2.x = 3.0 * (0.7 * t).sin() + 1.0 * (4.1 * t).sin();
+    s.specific_force_mps2.y = 3.0 * (1.3 * t).sin() + 1.0 * (5.3 * t).cos();
+    s.specific_force_mps2.z = -G + 4.0 * (3.0 * t).sin();
+    s.rates_radps.x = 0.5 * (2.0 * t).cos();
+    s.rates_radps.y = 0.3 * (1.7 * t).cos();
+    s.rates_radps.z = 0.3 * (1.1 * t).cos();
+    let mut att = s.rates_radps;
+    att.x = 0.25 * (2.0 * t).sin();
+    att.y = 0.3 / 1.7 * (1.7 * t).sin();
+    att.z = 0.3 / 1.1 * (1.1 * t).sin();
+    s.attitude_rad = Some(att);
+    s
+}
+
+/// [`manoeuvre`] with its forces' variation and its rates scaled by `amp`.
+fn manoeuvre_at(amp: f64) -> impl FnMut(f64) -> (AircraftState, f64) {
+    move |t| {
+        let mut s = manoeuvre(t);
+        s.specific_force_mps2.x *= amp;
+        s.specific_force_mps2.y *= amp;
+        s.specific_force_mps2.z = -G + amp * (s.specific_force_mps2.z + G);
+        s.rates_radps *= amp;
+        (s, t)
+    }
+}
+
+/// The largest change of the commanded pose in one tick: `[translation m, angle rad]`.
+fn largest_pose_step(poses: &[Pose]) -> [f64; 2] {
+    poses.windows(2).fold([0.0f64; 2], |m, w| {
+        let (a, b) = (w[0].to_array(), w[1].to_array());
+        let d: [f64; 6] = std::array::from_fn(|i| (b[i] - a[i]).abs());
+        [
+            m[0].max(d[0].max(d[1]).max(d[2])),
+            m[1].max(d[3].max(d[4]).max(d[5])),
+        ]
+    })
+}
+
+#[test]
+fn a_host_starting_in_a_manoeuvre_is_faded_in_without_the_limiter() {
+    // The fade-in from a washout at rest scales the washout's input, not its pose: the pose
+    // commanded is the washout's own, inside its feasibility stage. With the pose scaled
+    // (before), the gain's slope times a pose moving fast from rest made the limiter act in
+    // the fade-in: 241, 335, 425 ticks at amp 0.4, 1, 2.
+    for amp in [0.4, 1.0, 2.0] {
+        let mut rig = Rig::new(params(), 60.0);
+        let mut host = manoeuvre_at(amp);
+        rig.engage(&mut host);
+        let t0 = rig.t();
+        let mut felt_p = Vec::new();
+        while rig.t() < t0 + 20.0 {
+            let r = rig.step(&mut host);
+            if rig.t() > t0 + 10.0 {
+                felt_p.push(r[0]);
+            }
+        }
+        let c = rig.engine.limiter_counts();
+        let snap = rig.engine.snapshot(Default::default(), 0, 0, 0);
+        let rms = (felt_p.iter().map(|v| v * v).sum::<f64>() / felt_p.len() as f64).sqrt();
+        println!(
+            "amp {amp}: limiter {c:?}, felt roll rate rms {:.2}°/s",
+            rms.to_degrees()
+        );
+        assert_eq!(c.total(), 0, "amp {amp}: {c:?}");
+        assert_eq!(snap.cue_gain, 1.0);
+        // Faded in: the roll cue is there (the aircraft's roll rate is 0.35·amp rad/s rms).
+        assert!(rms > 0.05 * amp, "amp {amp}: {rms}");
+    }
+}
+
+#[test]
+fn a_host_lost_in_its_fade_in_fades_out_from_the_washouts_pose_without_a_step() {
+    // The host goes silent 0.8 s into the fade-in (on the input, gain ≈ 0.3): the fade-out
+    // coasts on from the pose commanded, the washout's own, without a step, and the gain
+    // falls from where it was.
+    let p = params();
+    let timeout_s = p.host_timeout_s();
+    let fade_s = p.host_watchdog.fade_s;
+    let mut rig = Rig::new(p, 60.0);
+    let mut host = manoeuvre_at(1.0);
+    rig.engage(&mut host);
+    let t0 = rig.t();
+    rig.host_until = t0 + 0.8;
+    let mut poses = Vec::new();
+    let mut gains = Vec::new();
+    while rig.t() < t0 + 0.8 + timeout_s + fade_s + 1.0 {
+        rig.step(&mut host);
+        let snap = rig.engine.snapshot(Default::default(), 0, 0, 0);
+        poses.push(snap.pose_cmd);
+        gains.push(snap.cue_gain);
+    }
+    let c = rig.engine.limiter_counts();
+    let [dx, da] = largest_pose_step(&poses);
+    let last = poses.last().copied().unwrap_or(Pose::NEUTRAL).to_array();
+    println!(
+        "limiter {c:?}; largest step {:.2} mm, {:.4}°; end {last:?}",
+        dx * 1e3,
+        da.to_degrees()
+    );
+    // It was fading in, then out: up to its peak, down from there, to 0.
+    let peak = gains.iter().copied().fold(0.0f64, f64::max);
+    let at_peak = gains.iter().position(|&g| g == peak).unwrap_or(0);
+    // 0.8 s and the 250 ms timeout into the 2 s fade-in: min_jerk(0.525) = 0.53.
+    assert!(peak > 0.3 && peak < 0.7, "{peak}");
+    assert!(
+        gains[at_peak..].windows(2).all(|w| w[1] <= w[0]),
+        "{gains:?}"
+    );
+    assert_eq!(gains.last().copied(), Some(0.0));
+    assert_eq!(c.total(), 0, "{c:?}");
+    // No step (the limiter would have taken it): the translation within the legs' speed
+    // limit, 0.61 m/s, per tick; the rotation within 0.5 rad/s (the cue's own, not a step).
+    assert!(dx <= 0.61 * 0.002 * (1.0 + 1e-6), "{dx}");
+    assert!(da < 0.5 * 0.002, "{da}");
+    // At neutral once faded out.
+    assert!(last.iter().all(|v| v.abs() < 1e-12), "{last:?}");
+}
+
+#[test]
+fn a_host_lost_in_a_manoeuvre_is_faded_to_neutral_without_the_limiter() {
+    // The fade-out coasts the last targets into a ramp to neutral whose length the legs'
+    // limits set. Scaling the washout's pose instead made the limiter act on 45, 281 ticks
+    // (amp 0.4, lost at 3, 5 s), 60, 557, 713 (amp 1) and 439, 632, 716 (amp 2).
+    let p = params();
+    let dt = p.dt_s();
+    for amp in [0.4, 1.0, 2.0] {
+        for lost_s in [3.0, 5.0, 7.3] {
+            let mut rig = Rig::new(p.clone(), 60.0);
+            let mut host = manoeuvre_at(amp);
+            rig.engage(&mut host);
+            let t0 = rig.t();
+            rig.host_until = t0 + lost_s;
+            let mut poses = Vec::new();
+            let mut neutral_at = None;
+            while rig.t() < t0 + lost_s + 8.0 {
+                rig.step(&mut host);
+                let pose = rig.engine.snapshot(Default::default(), 0, 0, 0).pose_cmd;
+                if neutral_at.is_none() && pose == Pose::NEUTRAL && rig.t() > t0 + lost_s {
+                    neutral_at = Some(rig.t() - t0 - lost_s);
+                }
+                poses.push(pose);
+            }
+            let c = rig.engine.limiter_counts();
+            let [dx, _] = largest_pose_step(&poses);
+            println!("amp {amp}, lost at {lost_s} s: {c:?}, at neutral after {neutral_at:?} s");
+            assert_eq!(c.total(), 0, "amp {amp}, lost at {lost_s} s: {c:?}");
+            assert!(dx <= 0.61 * dt * (1.0 + 1e-6), "{dx}");
+            // At neutral after the host timeout and the ramp (2 s, longer from far out).
+            assert!(neutral_at.is_some_and(|t| t < 6.0), "{neutral_at:?}");
+        }
+    }
 }

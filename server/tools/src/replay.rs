@@ -677,8 +677,9 @@ mod tests {
     #[test]
     fn a_host_reset_in_the_flight_is_faded_out_and_back_in_not_an_error() {
         // A reset in the middle of a steady flight: one sample with a 12 g spike (past any
-        // flight's forces). The engine fades the cue out and back in; replay goes on, writing
-        // no rows while the washout rests, and the cue is never the spike.
+        // flight's forces). The engine fades the cue out and back in; replay goes on (writing
+        // no rows while the washout rests: none here, the 2 s fade-out outlasts the 1 s of
+        // normal samples the cue waits for), and the cue is never the spike.
         let mut r = pipeline();
         let level = AircraftState::level();
         let mut spike = level;
@@ -686,14 +687,21 @@ mod tests {
         let (mut faded, mut after, mut worst) = (0, 0, 0.0f64);
         for k in 0..(6.0 * 500.0) as usize {
             let s = if k == 500 { &spike } else { &level };
-            match r.step_or_faded(s).unwrap() {
-                None => faded += 1,
-                Some(o) => {
+            let o = r.step_or_faded(s).unwrap();
+            let gain = r
+                .rig
+                .engine()
+                .snapshot(Default::default(), 0, 0, 0)
+                .cue_gain;
+            match o {
+                Some(o) if gain > 0.0 => {
                     worst = worst.max(o.felt.specific_force_mps2[0].abs());
                     after += usize::from(k > 500);
                 }
+                _ => faded += 1,
             }
         }
+        assert_eq!(r.engine_counts()["host_events"]["jumps"], 1);
         assert!(faded > 0, "the reset was not faded out");
         assert!(
             after > faded,
