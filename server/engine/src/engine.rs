@@ -212,8 +212,8 @@ pub struct Engine<C = Selected> {
     /// (while parking; `None` otherwise): the coast works in pose space, and a leg riding its
     /// stroke end when the park starts would coast on past it into the limiter.
     park_stage: Option<Feasibility>,
-    /// The tick the stage may be dropped from, once it passes a target unchanged (the coast
-    /// has decayed by then: three of its time constants after the park).
+    /// The tick the stage is dropped at (the coast has decayed by then: three of its time
+    /// constants after the park).
     park_stage_until: u64,
 }
 
@@ -921,8 +921,9 @@ impl<C: Cueing> Engine<C> {
                     target = st.pose;
                     lengths = kinematics::lengths(&self.params.geometry, &target);
                 }
-                // The coast over and the target reached: the ramp to park needs no stage
-                // (the limiter, as for every ramp).
+                // The coast over: the ramp to park needs no stage (the limiter, as for every
+                // ramp; a stage kept on it crawls where the ramp takes legs below the park
+                // pose's lowest command on the way, see README "Operating").
                 if tick >= self.park_stage_until {
                     self.park_stage = None;
                 }

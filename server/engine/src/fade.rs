@@ -1,10 +1,13 @@
-//! The cue fade: the gain in `[0, 1]` applied to the washout pose around neutral.
+//! The cue fade: the gain in `[0, 1]` of the washout's cue.
 //!
-//! It fades in when the base becomes engaged and when host packets return after a loss, and
-//! fades out when the host-loss watchdog fires (no valid packet for `timeout`), so the base
-//! drifts smoothly to neutral instead of freezing on the last cue. The ramp variable moves
-//! linearly at `1/fade_ticks` per tick and the gain is its minimum-jerk image, so the gain
-//! starts and stops with zero slope.
+//! It fades in when the base becomes engaged and when host packets return after a loss (or
+//! a host event), and fades out when the host-loss watchdog fires (no valid packet for
+//! `timeout`) or a host event is detected, so the base drifts smoothly to neutral instead of
+//! freezing on the last cue. Where the engine applies it (`crate::engine`, `Engine::washout`):
+//! a fade-in scales the washout's input around level flight (begun in the hold mode, its
+//! pose around neutral); a fade-out is the engine's coast to neutral, which sets the ramp
+//! ([`CueFade::set_ramp`]). Fading in, the ramp variable moves linearly at `1/fade_ticks` per
+//! tick and the gain is its minimum-jerk image, so the gain starts and stops with zero slope.
 
 use crate::supervisor::min_jerk;
 
