@@ -757,11 +757,14 @@ impl<C: Cueing> Engine<C> {
         // A fade at zero always fades in from a washout at rest. The gate reopens on the
         // tick after the fade reached zero, before the reset of the faded-out arm below has
         // run: the old states (a tilt, a yaw) would wind back in under the rising gain.
-        if self.fade.is_zero() && self.cueing_stepped {
-            self.reset_cueing();
-        }
         if self.fade.is_zero() {
             self.fade_out = None;
+            if self.cueing_stepped {
+                // The washout rests on this tick at least: a replay sees the reset as a tick
+                // without a row, so its records start over from rest there.
+                self.reset_cueing();
+                return self.blend_params(tick, Pose::NEUTRAL);
+            }
         }
         // A fade-out runs to zero: until then an open gate changes nothing.
         let gate = match (gate, self.fade_out.is_some()) {

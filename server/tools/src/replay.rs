@@ -455,6 +455,10 @@ fn step_flight(
         }
         k += 1;
         let Some(out) = replayer.step_or_faded(&flight[i].state)? else {
+            // The washout rests (reset): the records start over from rest.
+            if let Some(r) = recorder.as_deref_mut() {
+                r.restart_motion();
+            }
             continue;
         };
         rows.push(RecordRow::new(t, &out));

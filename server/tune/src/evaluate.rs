@@ -161,9 +161,14 @@ impl Evaluator {
         let recorder = &mut self.recorder;
         for (_, i) in StepTimes::new(&flight.samples, self.engine.step_s()) {
             // A host event's fade writes no row in replay, and scores none here (the probe
-            // sees only the ticks whose washout ran, the rows replay writes).
-            self.engine
+            // sees only the ticks whose washout ran, the rows replay writes); where the
+            // washout rests the records start over from rest, as replay's.
+            let ran = self
+                .engine
                 .step_into(&flight.samples[i].state, &mut |o| recorder.push(o))?;
+            if !ran {
+                recorder.restart_motion();
+            }
         }
         self.recorder
             .set_output_limiter_ticks(self.engine.limited_ticks() - limited_before);

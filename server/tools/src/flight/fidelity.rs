@@ -417,6 +417,18 @@ impl FidelityRecorder {
         self.tilt.reserve(steps.saturating_sub(self.tilt.len()));
     }
 
+    /// The washout was reset (a host event or a lost host faded the cue out; the engine
+    /// brought the base to neutral without a step): its next pose starts from rest at
+    /// neutral, so the differencing of the commanded pose (Table I velocity, acceleration)
+    /// and the replica limiter start over there instead of taking the reset for a step. The
+    /// steps recorded are kept.
+    pub fn restart_motion(&mut self) {
+        self.prev_pose = None;
+        self.prev_vel = None;
+        self.limiter = None;
+        self.first_lengths = None;
+    }
+
     /// Forget the steps recorded, keeping the buffers.
     pub fn clear(&mut self) {
         for v in self.input.iter_mut().chain(self.felt.iter_mut()) {
