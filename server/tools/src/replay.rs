@@ -682,16 +682,18 @@ mod tests {
     fn a_host_reset_in_the_flight_is_faded_out_and_back_in_not_an_error() {
         // A reset in the middle of a steady flight: one sample with a 12 g spike (past any
         // flight's forces). The engine fades the cue out and back in; replay goes on (writing
-        // no rows while the washout rests: none here, the 2 s fade-out outlasts the 1 s of
-        // normal samples the cue waits for), and the cue is never the spike.
+        // no rows while the washout rests: one tick here, at the reset, the 2 s fade-out
+        // outlasting the 1 s of normal samples the cue waits for), and the cue is never the
+        // spike.
         let mut r = pipeline();
         let level = AircraftState::level();
         let mut spike = level;
         spike.specific_force_mps2.x = 12.0 * motiond_core::G;
-        let (mut faded, mut after, mut worst) = (0, 0, 0.0f64);
+        let (mut faded, mut after, mut worst, mut rested) = (0, 0, 0.0f64, 0);
         for k in 0..(6.0 * 500.0) as usize {
             let s = if k == 500 { &spike } else { &level };
             let o = r.step_or_faded(s).unwrap();
+            rested += usize::from(o.is_none());
             let gain = r
                 .rig
                 .engine()
@@ -706,6 +708,7 @@ mod tests {
             }
         }
         assert_eq!(r.engine_counts()["host_events"]["jumps"], 1);
+        assert!(rested >= 1, "the washout never rested at its reset");
         assert!(faded > 0, "the reset was not faded out");
         assert!(
             after > faded,

@@ -947,6 +947,54 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_restart_starts_the_differencing_over_instead_of_taking_a_reset_for_a_step() {
+        use motiond_core::centroid::CentroidOffsets;
+        use motiond_core::pipeline::MotionPipeline;
+        use motiond_core::washout::WashoutParams;
+        use motiond_core::{AircraftState, Geometry};
+        let geometry = Geometry::langley_default();
+        let l_range = (geometry.l_min(), geometry.l_max());
+        let new_pipeline = || {
+            MotionPipeline::new(
+                geometry.clone(),
+                WashoutParams::default(),
+                CentroidOffsets::default(),
+                500.0,
+            )
+            .unwrap()
+        };
+        // A sustained surge carries the washout away from neutral; then it is reset (a host
+        // event's fade) and steps on from rest at neutral.
+        let mut surge = AircraftState::level();
+        surge.specific_force_mps2.x = 3.0;
+        let run = |restart: bool| {
+            let mut rec = FidelityRecorder::new(500.0, l_range, StandardLimits::table_i());
+            let mut p = new_pipeline();
+            for _ in 0..1500 {
+                rec.push(&p.step(&surge));
+            }
+            let away = p.step(&surge);
+            rec.push(&away);
+            if restart {
+                rec.restart_motion();
+            }
+            let mut p = new_pipeline();
+            for _ in 0..10 {
+                rec.push(&p.step(&AircraftState::level()));
+            }
+            (away.pose.x, rec.summary_with(false).violations)
+        };
+        let (x, without) = run(false);
+        let (_, with) = run(true);
+        assert!(x.abs() > 0.05, "{x}");
+        assert!(
+            without.velocity >= 1 && without.acceleration >= 1,
+            "{without:?}"
+        );
+        assert_eq!((with.velocity, with.acceleration), (0, 0), "{with:?}");
+    }
+
+    #[test]
     fn jolts_count_one_step_changes_past_the_threshold() {
         let smooth: Vec<f64> = (0..1000).map(|k| (k as f64 * 0.002).sin()).collect();
         let mut bumped = smooth.clone();
