@@ -30,7 +30,7 @@ use motiond_core::kinematics::{self, InverseTracker, NewtonOptions};
 use motiond_core::limits::standard::Range;
 use motiond_core::monitor::{FeltCue, PoseMonitor};
 use motiond_core::washout::feasibility::{Feasibility, FeasibilityLimits};
-use motiond_core::{AircraftState, Pose, G};
+use motiond_core::{AircraftState, Geometry, Pose, G};
 
 use crate::coast::Coast;
 use crate::following::FollowingBound;
@@ -401,11 +401,8 @@ impl<C: Cueing> Engine<C> {
                     // The stage takes over from the last two targets, which the limiter
                     // passed (the washout's, inside the same envelope).
                     let [last, before] = self.supervisor.last_targets();
-                    let g = &self.params.geometry;
-                    let limits = park_stage_limits(*self.limiter.params());
-                    let mut stage = Feasibility::new(g, limits, last);
-                    stage.set_history(g, last, before);
-                    self.park_stage = Some(stage);
+                    let legs = *self.limiter.params();
+                    self.park_stage = Some(coast_stage(&self.params.geometry, legs, last, before));
                     let coast = self.params.supervisor().park_coast_ticks;
                     self.park_stage_until = self.last_tick + 3 * coast.max(1);
                 }
@@ -860,10 +857,8 @@ impl<C: Cueing> Engine<C> {
             ticks,
             self.params.supervisor().park_coast_ticks,
         );
-        let mut stage = Feasibility::new(g, park_stage_limits(lim), last);
-        stage.set_history(g, last, before);
         self.fade_out = Some((coast, self.fade.ramp()));
-        self.fade_stage = Some(stage);
+        self.fade_stage = Some(coast_stage(g, lim, last, before));
     }
 
     /// One tick of the fade-out: the fade's gain follows its coast's ramp, one tick ahead
@@ -916,14 +911,7 @@ impl<C: Cueing> Engine<C> {
             // braking-aware): what the limiter would have to change, the stage slows along
             // the motion's own direction instead.
             if target.is_finite() && lengths.iter().all(|l| l.is_finite()) {
-                let st = stage.step(&self.params.geometry, &target, &lengths);
-                if st.acted {
-                    // The pose's own lengths (where the stage projected onto the legs'
-                    // windows its lengths agree with its pose only to the solve's 1e-9 m, and
-                    // the felt cue is the commanded pose's; the limiter takes up the rest).
-                    target = st.pose;
-                    lengths = kinematics::lengths(&self.params.geometry, &target);
-                }
+                through_stage(stage, &self.params.geometry, &mut target, &mut lengths);
                 // The coast over: the ramp to park needs no stage (the limiter, as for every
                 // ramp; a stage kept on it crawls where the ramp takes legs below the park
                 // pose's lowest command on the way, see README "Operating").
@@ -943,11 +931,7 @@ impl<C: Cueing> Engine<C> {
         }
         let finite = target.is_finite() && lengths.iter().all(|l| l.is_finite());
         if let Some(stage) = self.fade_stage.as_mut().filter(|_| finite) {
-            let st = stage.step(&self.params.geometry, &target, &lengths);
-            if st.acted {
-                target = st.pose;
-                lengths = kinematics::lengths(&self.params.geometry, &target);
-            }
+            through_stage(stage, &self.params.geometry, &mut target, &mut lengths);
         }
         if !target.is_finite() || !lengths.iter().all(|l| l.is_finite()) {
             self.supervisor
@@ -1108,22 +1092,44 @@ impl<C: Cueing> Engine<C> {
 /// keeps within (the rest for the curvature of eq. A1 along the ramp and the coast's speed).
 const FADE_OUT_LIMIT_FRACTION: f64 = 0.8;
 
-/// The limits of the coasting park's feasibility stage: the limiter's own envelope alone
-/// (stroke, velocity, acceleration, braking-aware, its stop planned at the full
-/// acceleration), so the stage acts exactly where the limiter would, slowing the motion along
-/// its direction instead of leg by leg, and a park takes as long as the limiter would make it.
-fn park_stage_limits(legs: LimiterParams) -> FeasibilityLimits {
+/// The feasibility stage on a coast's targets (an operator's park coasting out of the cue, a
+/// fade-out coasting to neutral), taking over the motion whose last two targets are `last`
+/// and `before`. Its limits are the limiter's own envelope `legs` alone (stroke, velocity,
+/// acceleration, braking-aware, its stop planned at the full acceleration), so the stage acts
+/// exactly where the limiter would, slowing the motion along its direction instead of leg by
+/// leg, and a park takes as long as the limiter would make it.
+fn coast_stage(geometry: &Geometry, legs: LimiterParams, last: Pose, before: Pose) -> Feasibility {
     let unbounded = Range {
         neg: f64::NEG_INFINITY,
         pos: f64::INFINITY,
     };
-    FeasibilityLimits {
+    let limits = FeasibilityLimits {
         legs,
         translational_velocity_mps: [f64::INFINITY; 3],
         translational_accel_mps2: [f64::INFINITY; 3],
         angle_ranges: [unbounded; 3],
         angle_accel_radps2: [f64::INFINITY; 3],
         stop_decel_fraction: 1.0,
+    };
+    let mut stage = Feasibility::new(geometry, limits, last);
+    stage.set_history(geometry, last, before);
+    stage
+}
+
+/// `target` and its `lengths` (finite) through a coast's `stage`. Where it acts, its pose
+/// with the pose's own lengths: where the stage projected onto the legs' windows its lengths
+/// agree with its pose only to the solve's 1e-9 m, and the felt cue is the commanded pose's
+/// (the limiter takes up the rest).
+fn through_stage(
+    stage: &mut Feasibility,
+    geometry: &Geometry,
+    target: &mut Pose,
+    lengths: &mut [f64; 6],
+) {
+    let st = stage.step(geometry, target, lengths);
+    if st.acted {
+        *target = st.pose;
+        *lengths = kinematics::lengths(geometry, target);
     }
 }
 
@@ -1184,7 +1190,6 @@ pub(crate) mod tests {
     use super::*;
     use crate::FaultCause;
     use motiond_core::washout::WashoutParams;
-    use motiond_core::Geometry;
 
     pub(crate) fn test_params() -> EngineParams {
         EngineParams::example()
