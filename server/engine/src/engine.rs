@@ -848,26 +848,26 @@ impl<C: Cueing> Engine<C> {
         let f = FADE_OUT_LIMIT_FRACTION;
         let t_s = (1.875 * way / (f * lim.velocity_limit_mps))
             .max((10.0 / 3f64.sqrt() * way / (f * lim.accel_limit_mps2)).sqrt());
-        let ticks = self.fade_ticks.max((t_s / lim.dt_s).ceil() as u64);
-        let coast = Coast::out_of(
-            last,
-            before,
-            Pose::NEUTRAL,
-            tick,
-            ticks,
-            self.params.supervisor().park_coast_ticks,
-        );
+        // The ramp outlasts the coast's decay (three time constants), so its stage is gone
+        // before the end and the last target is neutral exactly.
+        let coast_ticks = self.params.supervisor().park_coast_ticks;
+        let ticks = self
+            .fade_ticks
+            .max((t_s / lim.dt_s).ceil() as u64)
+            .max(3 * coast_ticks + 1);
+        let coast = Coast::out_of(last, before, Pose::NEUTRAL, tick, ticks, coast_ticks);
         self.fade_out = Some((coast, self.fade.ramp()));
         self.fade_stage = Some(coast_stage(g, lim, last, before));
     }
 
-    /// One tick of the fade-out: the fade's gain follows its coast's ramp, one tick ahead
-    /// (as the fade's own step down: at zero on the ramp's last tick, whose pose is within
-    /// `10/n³` of neutral, and the cue at rest from the next).
+    /// One tick of the fade-out: the fade's gain follows its coast's ramp, reaching zero on
+    /// the tick the ramp ends, whose target is neutral exactly (the cue at rest from the
+    /// next). A gain of zero therefore always comes with a neutral command: one tick ahead,
+    /// the status showed a zero gain with the cab up to `10/n³` of its way short of neutral.
     fn fade_down(&mut self, tick: u64) -> f64 {
         match self.fade_out {
             Some((coast, from)) => {
-                self.fade.set_ramp(from * coast.remaining(tick + 1));
+                self.fade.set_ramp(from * coast.remaining(tick));
                 self.fade.gain()
             }
             None => self.fade.step(false),
@@ -1560,6 +1560,68 @@ pub(crate) mod tests {
         assert_eq!(rig.engine.supervisor().state(), State::Parked);
         assert!(rig.engine.settled());
         rig.assert_limits();
+    }
+
+    /// The status contract the end-to-end test reads (`tests/faults.rs`): a cue gain of zero
+    /// comes with a neutral command, exactly, from the first such tick. Before, the gain ran
+    /// one tick ahead of the fade-out's ramp, and a status caught on that tick showed a gain
+    /// of zero with the cab 1.3e-9 m short of neutral. Also with a fade shorter than the
+    /// coast's decay (0.05 s against 0.6 s): the ramp then lasts the decay, so the coast's
+    /// stage is gone before its last target.
+    #[test]
+    fn a_faded_out_cue_commands_neutral_exactly_from_the_first_tick_at_zero_gain() {
+        // The short fade on a small manoeuvre: the legs would allow a short ramp too.
+        for (fade_s, amp) in [(0.5, 1.0), (0.05, 0.02)] {
+            let mut params = test_params();
+            params.host_watchdog.fade_s = fade_s;
+            let mut rig = Rig::with_engine(Engine::new(params).unwrap());
+            rig.run(10);
+            rig.command(Command::Engage).unwrap();
+            rig.run(600);
+            assert_eq!(rig.engine.supervisor().state(), State::Engaged);
+            // A manoeuvre, so that the cab moves when the host goes silent.
+            for k in 0..1500u32 {
+                let t = f64::from(k) / 500.0;
+                let mut s = AircraftState::level();
+                s.specific_force_mps2.x = amp * 1.5 * (1.3 * t).sin();
+                s.specific_force_mps2.y = amp * (0.9 * t).cos();
+                s.rates_radps.x = amp * 0.2 * (1.7 * t).sin();
+                rig.host = Some(s);
+                rig.run(1);
+            }
+            assert!(rig.engine.pose_cmd.x.abs() + rig.engine.pose_cmd.phi.abs() > amp * 1e-3);
+            rig.host = None;
+            let limited = rig.engine.limited_ticks();
+            let (mut prev, mut at_zero, mut above_zero) = (1.0, 0, 0);
+            for _ in 0..4000 {
+                rig.run(1);
+                let g = rig.engine.fade.gain();
+                assert!(
+                    g <= prev,
+                    "the gain rose from {prev} to {g} (fade {fade_s} s)"
+                );
+                prev = g;
+                if g == 0.0 {
+                    at_zero += 1;
+                    assert_eq!(
+                        rig.engine.pose_cmd.to_array(),
+                        Pose::NEUTRAL.to_array(),
+                        "tick {at_zero} at zero gain (fade {fade_s} s)"
+                    );
+                } else {
+                    above_zero += 1;
+                }
+            }
+            assert!(at_zero > 1000, "{at_zero} ticks at zero gain");
+            // The rig's host is lost at once (no input, no watchdog timeout); the fade-out
+            // ran at least its fade and the coast's decay (301 ticks; 75 without that bound
+            // on the small manoeuvre).
+            assert!(
+                above_zero >= 301,
+                "{above_zero} ticks faded (fade {fade_s} s)"
+            );
+            assert_eq!(rig.engine.limited_ticks(), limited, "fade {fade_s} s");
+        }
     }
 
     #[test]

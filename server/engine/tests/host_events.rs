@@ -243,7 +243,9 @@ fn a_teleport_is_faded_out_and_back_in_never_cued() {
     };
     assert_eq!(at(19.99), 1.0);
     assert!((at(21.0) - 0.5).abs() < 0.01, "{}", at(21.0));
-    assert_eq!(at(22.0), 0.0);
+    // (at zero on the ramp's last tick, 2 s after its first: its target neutral exactly)
+    assert!(at(22.0) < 1e-6, "{}", at(22.0));
+    assert_eq!(at(22.002), 0.0);
     assert!(at(22.5) > 0.0 && at(22.5) < 0.2, "{}", at(22.5));
     assert_eq!(at(24.1), 1.0);
 }
