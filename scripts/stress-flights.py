@@ -5,6 +5,7 @@ output limiter's ticks counted (it must be 0: the engine's own motion stays insi
 envelope).
 
     scripts/stress-flights.py [--motiond target/release/motiond] [--jobs 2] [--keep DIR]
+                              [--only NAME ...]
 
 Variants (deterministic, seed 7), each of the flight's columns:
   x2      forces' deviation from their mean x2, rates and rate derivatives x2, attitude's
@@ -88,6 +89,13 @@ def main():
     ap.add_argument("--motiond", default=os.path.join(ROOT, "target/release/motiond"))
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--keep", help="write the variants here and keep them")
+    ap.add_argument(
+        "--only",
+        action="append",
+        default=[],
+        help="replay only the variants whose name (e.g. f16-split-s-x2) contains this; "
+        "repeatable (all are still generated, so each is the same as in a full run)",
+    )
     args = ap.parse_args()
     flights = sorted(glob.glob(os.path.join(ROOT, "data/jsbsim-*.csv")))
     flights += sorted(glob.glob(os.path.join(ROOT, "data/validation/jsbsim-*.csv")))
@@ -96,6 +104,11 @@ def main():
         out_dir = args.keep or tmp
         os.makedirs(out_dir, exist_ok=True)
         paths = [p for f in flights for p in make_variants(f, out_dir, rng)]
+        if args.only:
+            paths = [p for p in paths if any(o in os.path.basename(p) for o in args.only)]
+            if not paths:
+                print(f"no variant matches {args.only}", file=sys.stderr)
+                return 1
         jobs = [(p, trim) for p in paths for trim in (True, False)]
         with ThreadPoolExecutor(args.jobs) as ex:
             results = list(ex.map(lambda j: replay(args.motiond, *j), jobs))

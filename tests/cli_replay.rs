@@ -468,3 +468,40 @@ fn the_aggressive_flights_stay_inside_every_limit_without_the_fallback() {
         }
     }
 }
+
+/// Flights past the ones we have (`scripts/stress-flights.py`): the stressed variants on
+/// which the engine's cue fades made the output limiter act, before the fade-in scaled the
+/// washout's input and the fade-out became a coast (README "How the cue fades, without the
+/// limiter"). 10 runs, each with and without trim; on that build 8 of them had the limiter
+/// acting, 43 to 1622 ticks (the F-16 at 2× its amplitude 289 untrimmed, at 1.5× with noise
+/// 512, the split-S 1157–1622, the 737 turns at 2× 43 untrimmed). The script exits 1 if
+/// the limiter acts on any run.
+#[test]
+fn the_stressed_flights_never_need_the_output_limiter() {
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scripts/stress-flights.py"
+    );
+    let mut cmd = Command::new("python3");
+    cmd.args([script, "--motiond", BIN, "--jobs", "2"]);
+    for v in [
+        "737-turns-turbulence-x2",
+        "f16-aggressive-x2",
+        "f16-aggressive-x1.5n",
+        "f16-split-s-x2",
+        "f16-split-s-x1.5n",
+    ] {
+        cmd.args(["--only", v]);
+    }
+    let out = cmd.output().expect("run python3 scripts/stress-flights.py");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("10 runs, 0 with the output limiter acting"),
+        "{text}"
+    );
+}
