@@ -289,7 +289,8 @@ pub struct HostWatchdogSection {
     /// No valid packet for this long → fade to neutral, ms (≥ 20).
     pub timeout_ms: u64,
     /// Duration of the fade back in (on the washout's input) and of the fade to neutral (a
-    /// coast into a ramp, longer where the legs' limits need it from far out), s.
+    /// coast into a ramp, longer where the legs' limits need it from far out, and at least
+    /// the coast's 0.6 s), s.
     pub fade_s: f64,
     /// Host events (issue 12 item 4, `motiond_engine::host_events`): samples still arriving
     /// whose motion (or host clock) has not changed for this long are a paused host, ms
