@@ -1,7 +1,9 @@
 //! Issue 12 item 4 through the whole engine (washout, fade, limiter, felt cue of the
 //! commanded lengths): a teleport is faded out, never cued; the master intensity scales the
 //! felt cue and its blend adds no spike; the host's frame rate leaves no staircase in the
-//! felt rates; the limiter's counts after the start.
+//! felt rates; the limiter's counts after the start; the cue faded in and out of a
+//! manoeuvre without the limiter (and, as a property test, a host lost at any time of any
+//! manoeuvre).
 
 use motiond_core::centroid::CentroidOffsets;
 use motiond_core::pipeline::MotionPipeline;
@@ -554,5 +556,51 @@ fn a_host_lost_in_a_manoeuvre_is_faded_to_neutral_without_the_limiter() {
             // At neutral after the host timeout and the ramp (2 s, longer from far out).
             assert!(neutral_at.is_some_and(|t| t < 6.0), "{neutral_at:?}");
         }
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 12,
+        failure_persistence: None,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// Any manoeuvre (amp 0.2–2.5 of [`manoeuvre`]), any host rate, the host lost at any time
+    /// of it (in its fade-in too): the limiter never acts, the cue gain only falls once the
+    /// watchdog has noticed, until it is zero, and from the
+    /// first tick at zero the command is neutral exactly (the status contract of
+    /// `tests/faults.rs`, which once caught the gain a tick ahead of the pose).
+    #[test]
+    fn any_host_loss_fades_to_exactly_neutral_without_the_limiter(
+        amp in 0.2f64..2.5,
+        lost_s in 0.3f64..8.0,
+        host_hz in proptest::sample::select(vec![30.0, 60.0, 120.0]),
+    ) {
+        let mut rig = Rig::new(params(), host_hz);
+        let mut host = manoeuvre_at(amp);
+        rig.engage(&mut host);
+        let t0 = rig.t();
+        rig.host_until = t0 + lost_s;
+        let (mut prev, mut zero_ticks) = (f64::INFINITY, 0u32);
+        while rig.t() < t0 + lost_s + 7.0 {
+            rig.step(&mut host);
+            let s = rig.engine.snapshot(Default::default(), 0, 0, 0);
+            // Rising still (a fade-in under way) until the watchdog's timeout after the last
+            // frame: 250 ms.
+            if rig.t() <= t0 + lost_s + 0.25 + 0.004 {
+                continue;
+            }
+            proptest::prop_assert!(s.cue_gain <= prev, "the gain rose: {prev} → {}", s.cue_gain);
+            prev = s.cue_gain;
+            if s.cue_gain == 0.0 {
+                zero_ticks += 1;
+                proptest::prop_assert_eq!(s.pose_cmd, Pose::NEUTRAL);
+            }
+        }
+        let c = rig.engine.limiter_counts();
+        proptest::prop_assert_eq!(c.total(), 0, "{:?}", c);
+        // Faded out within the timeout and the longest ramp (≤ 6 s measured above).
+        proptest::prop_assert!(zero_ticks > 500, "{} ticks at zero gain", zero_ticks);
     }
 }
