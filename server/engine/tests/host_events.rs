@@ -583,7 +583,7 @@ proptest::proptest! {
         let t0 = rig.t();
         rig.host_until = t0 + lost_s;
         let (mut prev, mut zero_ticks) = (f64::INFINITY, 0u32);
-        while rig.t() < t0 + lost_s + 7.0 {
+        while rig.t() < t0 + lost_s + 8.0 {
             rig.step(&mut host);
             let s = rig.engine.snapshot(Default::default(), 0, 0, 0);
             // Rising still (a fade-in under way) until the watchdog's timeout after the last
@@ -600,7 +600,8 @@ proptest::proptest! {
         }
         let c = rig.engine.limiter_counts();
         proptest::prop_assert_eq!(c.total(), 0, "{:?}", c);
-        // Faded out within the timeout and the longest ramp (≤ 6 s measured above).
-        proptest::prop_assert!(zero_ticks > 500, "{} ticks at zero gain", zero_ticks);
+        // Faded out within the timeout and the longest ramp: 0.25 + 5.8 s (the stroke's 1.5 m
+        // at 80 % of 0.61 m/s, 1.875 d/T), so at zero for 1.9 s at least.
+        proptest::prop_assert!(zero_ticks > 900, "{} ticks at zero gain", zero_ticks);
     }
 }
