@@ -24,7 +24,10 @@
 //!   boundary, the largest `k < 1` that passes (bisection), i.e. the whole motion decelerated
 //!   along its own direction;
 //! - only if no such `k` exists (counted as `fallback`) each leg takes the velocity of its
-//!   window nearest to its own, and the pose is solved from those lengths (Newton–Raphson).
+//!   window nearest to the candidate's (as the daemon's limiter does), and the pose is
+//!   solved from those lengths (Newton–Raphson). The legs' accelerations can then add up in
+//!   the pose past Table I's translational limits (README "Design decisions": a known
+//!   defect, measured, whose fix waits for the next preset).
 //!   Each sampled `k` is also tried projected onto the legs' windows: a leg riding its
 //!   bound leaves every coasting pose off its window by the curvature of eq. (A1), ≈ 1e-9 m
 //!   (the cause of every fallback step of the default and `table-v` on the flights in
@@ -417,8 +420,8 @@ impl Feasibility {
             Some(r) => r,
             None => {
                 // The legs need different decelerations: each leg takes the velocity of its
-                // window nearest to coasting (exact for the envelope), the pose solved from
-                // those lengths.
+                // window nearest to the candidate's (exact for the envelope), the pose solved
+                // from those lengths.
                 let b = self.braked_legs(geometry, candidate, candidate_lengths);
                 if !self.admits_pose(&b.pose) {
                     return b;
