@@ -20,6 +20,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use motiond_config::Config;
+use motiond_engine::supervisor::MIN_JERK_PEAK_SPEED;
 use motiond_engine::{Command, Engine, EngineParams, RecordRow};
 use motiond_rt::{RtLoop, Shared, ThreadSettings};
 use tokio::net::TcpListener;
@@ -310,7 +311,7 @@ fn warn_if_ramps_exceed_limits(p: &EngineParams) {
     let stroke = (0..6).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max);
     let s = &p.safety;
     for (key, t) in [("safety.engage_s", s.engage_s), ("safety.park_s", s.park_s)] {
-        let peak = 1.875 * stroke / t;
+        let peak = MIN_JERK_PEAK_SPEED * stroke / t;
         if peak > s.velocity_limit_mps {
             tracing::warn!(
                 key,
@@ -319,7 +320,7 @@ fn warn_if_ramps_exceed_limits(p: &EngineParams) {
                 limit_mps = s.velocity_limit_mps,
                 "the ramp is faster than the velocity limit; the limiter will shape it \
                  (use at least {:.2} s)",
-                1.875 * stroke / s.velocity_limit_mps
+                MIN_JERK_PEAK_SPEED * stroke / s.velocity_limit_mps
             );
         }
     }

@@ -43,8 +43,9 @@ use crate::messages::{
 };
 pub use crate::params::{park_pose_at, EngineError, EngineParams, MEASURED_TOLERANCE_M};
 use crate::seed::FeedbackSeed;
-use crate::supervisor::{min_jerk, PARK_TOLERANCE_M};
-use crate::supervisor::{PARK_COAST_MAX_WAY, PARK_COAST_S};
+use crate::supervisor::{
+    min_jerk, min_jerk_duration_s, PARK_COAST_MAX_WAY, PARK_COAST_S, PARK_TOLERANCE_M,
+};
 use crate::{
     Command, CueFade, FaultCause, Health, Limiter, LimiterParams, NonFiniteSource, Rejection,
     State, Supervisor,
@@ -846,8 +847,7 @@ impl<C: Cueing> Engine<C> {
         };
         let lim = *self.limiter.params();
         let f = FADE_OUT_LIMIT_FRACTION;
-        let t_s = (1.875 * way / (f * lim.velocity_limit_mps))
-            .max((10.0 / 3f64.sqrt() * way / (f * lim.accel_limit_mps2)).sqrt());
+        let t_s = min_jerk_duration_s(way, f * lim.velocity_limit_mps, f * lim.accel_limit_mps2);
         // The ramp outlasts the coast's decay (three time constants), so its stage is gone
         // before the end and the last target is neutral exactly.
         let coast_ticks = self.params.supervisor().park_coast_ticks;

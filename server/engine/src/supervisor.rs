@@ -362,6 +362,18 @@ pub fn min_jerk(tau: f64) -> f64 {
     t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
 }
 
+/// The peak speed of a [`min_jerk`] ramp over a way `d` in `T`, as a multiple of `d/T`
+/// (`s'(½) = 15/8`).
+pub const MIN_JERK_PEAK_SPEED: f64 = 1.875;
+
+/// The shortest [`min_jerk`] ramp over the way `way_m` whose peak speed and acceleration
+/// stay within `velocity_mps` and `accel_mps2`, s: speed peaks at 1.875·d/T, acceleration
+/// at (10/√3)·d/T² (`s''` at `τ = ½ ∓ √3/6`).
+pub fn min_jerk_duration_s(way_m: f64, velocity_mps: f64, accel_mps2: f64) -> f64 {
+    (MIN_JERK_PEAK_SPEED * way_m / velocity_mps)
+        .max((10.0 / 3f64.sqrt() * way_m / accel_mps2).sqrt())
+}
+
 /// The supervisor.
 #[derive(Debug, Clone, Copy)]
 pub struct Supervisor {
@@ -908,6 +920,31 @@ mod tests {
             x_max > 0.5 + 0.5 * PARK_COAST_MAX_WAY[0],
             "the clamped coast: {x_max}"
         );
+    }
+
+    /// The ramp's duration meets whichever limit binds, exactly: sampled finely, its peak
+    /// speed and acceleration reach the binding limit within 1e-4 and never pass either.
+    #[test]
+    fn min_jerk_duration_meets_the_binding_limit() {
+        for (way, v, a) in [(1.5, 0.488, 4.7), (0.01, 0.488, 0.05), (0.3, 0.2, 0.2)] {
+            let t = min_jerk_duration_s(way, v, a);
+            let n = 20_000;
+            let h = t / n as f64;
+            let x: Vec<f64> = (0..=n)
+                .map(|k| way * min_jerk(k as f64 / n as f64))
+                .collect();
+            let vmax = x.windows(2).map(|w| (w[1] - w[0]) / h).fold(0.0, f64::max);
+            let amax = x
+                .windows(3)
+                .map(|w| ((w[2] - 2.0 * w[1] + w[0]) / (h * h)).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                vmax <= v * (1.0 + 1e-4) && amax <= a * (1.0 + 1e-4),
+                "{vmax} {amax}"
+            );
+            let binding = (vmax / v).max(amax / a);
+            assert!((binding - 1.0).abs() < 1e-4, "{way} {v} {a}: {vmax} {amax}");
+        }
     }
 
     #[test]
