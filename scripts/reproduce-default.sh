@@ -5,7 +5,7 @@
 # seed and job count (here 2): the parameters must come out identical, bit for bit. Only the
 # comment lines (wall time, evaluations per second) may differ.
 #
-#   scripts/reproduce-default.sh            # ≈ 11 min on 2 idle cores (1500 evaluations)
+#   scripts/reproduce-default.sh            # ≈ 6 min on 2 idle cores (1500 evaluations)
 #   MOTIOND=path/to/motiond scripts/reproduce-default.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -11,7 +11,9 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::rotation::{body_to_inertial, euler_rates_to_body_rates};
+use crate::rotation::{
+    body_to_inertial, euler_rates_to_body_rates, euler_rates_to_body_rates_with, EulerTrig,
+};
 use crate::G;
 
 /// The cue felt in the cab, body axes.
@@ -43,6 +45,16 @@ pub fn felt_rates(theta: f64, phi: f64, euler_rates: [f64; 3]) -> Vector3<f64> {
         Vector3::new(euler_rates[2], euler_rates[1], euler_rates[0]),
         phi,
         theta,
+    )
+}
+
+/// [`felt_rates`] with the pose's sines and cosines already computed (the same numbers, bit
+/// for bit: [`EulerTrig::new`] takes them with the same function).
+#[inline]
+pub fn felt_rates_with(trig: &EulerTrig, euler_rates: [f64; 3]) -> Vector3<f64> {
+    euler_rates_to_body_rates_with(
+        Vector3::new(euler_rates[2], euler_rates[1], euler_rates[0]),
+        trig,
     )
 }
 

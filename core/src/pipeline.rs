@@ -51,11 +51,11 @@ use crate::geometry::Geometry;
 use crate::kinematics::lengths_with;
 use crate::limits::envelope::DEFAULT_LENGTH_MARGIN_M;
 use crate::limits::{predict_both_with, translation_limits, PredictedLimits, StandardLimits};
-use crate::monitor::{felt_rates, felt_specific_force_with, FeltCue};
+use crate::monitor::{felt_rates_with, felt_specific_force_with, FeltCue};
 use crate::pose::Pose;
 use crate::rotation::EulerTrig;
 use crate::washout::body_to_inertial::transform_and_sum;
-use crate::washout::braking::{AxisState, BrakeAxis};
+use crate::washout::braking::{AxisState, BrakeAxis, FreeDistances};
 use crate::washout::euler_rates::{AngleBraking, Attitude};
 use crate::washout::feasibility::{Feasibility, FeasibilityLimits};
 use crate::washout::lead::{compensate, Commands};
@@ -172,6 +172,8 @@ pub struct MotionPipeline {
     offsets: CentroidOffsets,
     standard: StandardLimits,
     brake: [BrakeAxis; 3],
+    /// `brake`'s free distances at this rate (computed with it).
+    brake_free: [FreeDistances; 3],
     rate_hz: f64,
     h: f64,
     hold: bool,
@@ -220,8 +222,10 @@ impl MotionPipeline {
         let limits =
             FeasibilityLimits::from_standard(&geometry, &standard, DEFAULT_LENGTH_MARGIN_M, h);
         let feasibility = Feasibility::new(&geometry, limits, Pose::NEUTRAL);
+        let brake = brake_axes(&params, &standard);
         Ok(MotionPipeline {
-            brake: brake_axes(&params, &standard),
+            brake_free: free_distances(&brake, h),
+            brake,
             geometry,
             params,
             offsets,
@@ -251,6 +255,7 @@ impl MotionPipeline {
     pub fn set_standard_limits(&mut self, standard: StandardLimits) {
         self.standard = standard;
         self.brake = brake_axes(&self.params, &standard);
+        self.brake_free = free_distances(&self.brake, self.h);
         let margin = self.geometry.l_max() - self.feasibility.limits().legs.hi_m;
         self.feasibility
             .set_limits(FeasibilityLimits::from_standard(
@@ -279,6 +284,7 @@ impl MotionPipeline {
         params.validate_for_rate(self.rate_hz)?;
         self.params = params;
         self.brake = brake_axes(&params, &self.standard);
+        self.brake_free = free_distances(&self.brake, self.h);
         Ok(())
     }
 
@@ -578,7 +584,13 @@ impl MotionPipeline {
         let mut accel = [0.0; 3];
         for k in 0..3 {
             let raw = [predicted.neg[k], predicted.pos[k]];
-            let st = self.axes[k].brake_and_step(accel_d[k], raw, &self.brake[k], self.h);
+            let st = self.axes[k].brake_and_step_clear_of(
+                accel_d[k],
+                raw,
+                &self.brake[k],
+                &self.brake_free[k],
+                self.h,
+            );
             used.neg[k] = st.limits[0];
             used.pos[k] = st.limits[1];
             accel[k] = st.accel;
@@ -636,13 +648,14 @@ impl MotionPipeline {
             (pose.theta - last.theta) / h,
             (pose.phi - last.phi) / h,
         ];
-        let t = if st.acted {
-            EulerTrig::new(pose.psi, pose.theta, pose.phi).matrix()
+        // The commanded pose's sines and cosines: the candidate's unless the stage moved it.
+        let pose_trig = if st.acted {
+            EulerTrig::new(pose.psi, pose.theta, pose.phi)
         } else {
-            trig.matrix()
+            trig
         };
-        let f = felt_specific_force_with(&t, accel);
-        let w = felt_rates(pose.theta, pose.phi, euler_rates);
+        let f = felt_specific_force_with(&pose_trig.matrix(), accel);
+        let w = felt_rates_with(&pose_trig, euler_rates);
         let felt = FeltCue {
             specific_force_mps2: [f.x, f.y, f.z],
             rates_radps: [w.x, w.y, w.z],
@@ -712,6 +725,10 @@ fn brake_axes(p: &WashoutParams, s: &StandardLimits) -> [BrakeAxis; 3] {
         band: p.brake_band_mps,
         boundary_accel: p.brake_boundary_accel_mps2,
     })
+}
+
+fn free_distances(brake: &[BrakeAxis; 3], h: f64) -> [FreeDistances; 3] {
+    brake.map(|b| b.free_distances(h))
 }
 
 fn saturate(v: &Vector3<f64>, limit: f64, flags: &mut Flags) -> Vector3<f64> {

@@ -108,6 +108,22 @@ pub fn body_rates_to_euler_rates(pqr: Vector3<f64>, phi: f64, theta: f64) -> Vec
 pub fn euler_rates_to_body_rates(euler_rates: Vector3<f64>, phi: f64, theta: f64) -> Vector3<f64> {
     let (sphi, cphi) = sin_cos(phi);
     let (sth, cth) = sin_cos(theta);
+    let trig = EulerTrig {
+        spsi: 0.0,
+        cpsi: 1.0,
+        sth,
+        cth,
+        sphi,
+        cphi,
+    };
+    euler_rates_to_body_rates_with(euler_rates, &trig)
+}
+
+/// [`euler_rates_to_body_rates`] with the sines and cosines of the attitude already computed
+/// (ψ's are not used).
+#[inline]
+pub fn euler_rates_to_body_rates_with(euler_rates: Vector3<f64>, trig: &EulerTrig) -> Vector3<f64> {
+    let (sphi, cphi, sth, cth) = (trig.sphi, trig.cphi, trig.sth, trig.cth);
     let (phid, thetad, psid) = (euler_rates.x, euler_rates.y, euler_rates.z);
     Vector3::new(
         phid - psid * sth,

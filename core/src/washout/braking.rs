@@ -94,6 +94,51 @@ pub struct BrakeAxis {
     pub boundary_accel: f64,
 }
 
+/// Distances from a limit beyond which a braking speed's square root cannot bind
+/// ([`BrakeAxis::free_distances`]): there it is skipped, bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreeDistances {
+    /// From the soft limit: the boundary velocity is its cap `V_ℓ`.
+    pub boundary_m: f64,
+    /// From the raw prediction: the hard guarantee's velocity is at least the hardware limit.
+    pub hard_m: f64,
+}
+
+impl BrakeAxis {
+    /// The boundary's deceleration: `a_b` of smooth braking (at most `ẍ_l`), else `ẍ_l`.
+    #[inline]
+    fn boundary_decel(&self) -> f64 {
+        if self.boundary_accel > 0.0 {
+            self.boundary_accel.min(self.accel_limit)
+        } else {
+            self.accel_limit
+        }
+    }
+
+    /// The distances of [`FreeDistances`] at the step `h`. Every operation of the boundary
+    /// velocity and of `stoppable_velocity` is correctly rounded and so non-decreasing in
+    /// the distance; each distance is checked to give at least its cap as computed
+    /// (infinite, i.e. never used, when the check fails). Farther than it, `min(√…, cap)`
+    /// is the cap bit for bit.
+    pub fn free_distances(&self, h: f64) -> FreeDistances {
+        let (a_b, cap) = (self.boundary_decel(), self.boundary_velocity_cap);
+        let d = cap * cap / (2.0 * a_b) * (1.0 + 1e-9);
+        let boundary_m = if d.is_finite() && (2.0 * a_b * d).sqrt() >= cap {
+            d
+        } else {
+            f64::INFINITY
+        };
+        let (a_l, v_hw) = (self.accel_limit, self.hard_velocity_limit);
+        let d = (v_hw * h + v_hw * v_hw / (2.0 * a_l)) * (1.0 + 1e-9);
+        let hard_m = if d.is_finite() && stoppable_velocity(d, a_l, h) >= v_hw {
+            d
+        } else {
+            f64::INFINITY
+        };
+        FreeDistances { boundary_m, hard_m }
+    }
+}
+
 /// What braking did on one axis.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct AxisStep {
@@ -147,22 +192,47 @@ impl AxisState {
         p: &BrakeAxis,
         h: f64,
     ) -> AxisStep {
+        self.brake_and_step_clear_of(accel_d, raw, p, &p.free_distances(h), h)
+    }
+
+    /// [`AxisState::brake_and_step`] given `free` of [`BrakeAxis::free_distances`] at `h`
+    /// (computed once per pipeline): the same numbers bit for bit, without the square roots
+    /// that cannot bind.
+    #[inline]
+    pub fn brake_and_step_clear_of(
+        &mut self,
+        accel_d: f64,
+        raw: [f64; 2],
+        p: &BrakeAxis,
+        free: &FreeDistances,
+        h: f64,
+    ) -> AxisStep {
         let (x, v, a_l) = (self.position, self.velocity, p.accel_limit);
         let pos = scaled(raw[1], p.limit_factor, true);
         let neg = scaled(raw[0], p.limit_factor, false);
         // Seed: position–velocity boundary ẋ_l = √(2 ẍ_l (x_l − x_d)), capped at V_ℓ (smooth
-        // braking: a gentler deceleration a_b in place of ẍ_l).
-        let a_b = if p.boundary_accel > 0.0 {
-            p.boundary_accel.min(a_l)
-        } else {
-            a_l
+        // braking: a gentler deceleration a_b in place of ẍ_l). Only read moving towards its
+        // side (it is ≥ 0, so a velocity ≤ 0 never exceeds it): ±∞ otherwise.
+        let a_b = p.boundary_decel();
+        let boundary = |gap: f64| {
+            if gap >= free.boundary_m {
+                p.boundary_velocity_cap
+            } else {
+                (2.0 * a_b * gap.max(0.0))
+                    .sqrt()
+                    .min(p.boundary_velocity_cap)
+            }
         };
-        let v_lp = (2.0 * a_b * (pos - x).max(0.0))
-            .sqrt()
-            .min(p.boundary_velocity_cap);
-        let v_ln = -(2.0 * a_b * (x - neg).max(0.0))
-            .sqrt()
-            .min(p.boundary_velocity_cap);
+        let v_lp = if v > 0.0 {
+            boundary(pos - x)
+        } else {
+            f64::INFINITY
+        };
+        let v_ln = if v < 0.0 {
+            -boundary(x - neg)
+        } else {
+            f64::NEG_INFINITY
+        };
         let mut a = accel_d;
         let mut braking = false;
         if x >= pos && v > 0.0 {
@@ -184,13 +254,25 @@ impl AxisState {
         a = a.clamp(-a_l, a_l);
         let wanted = v + h * a;
         // Hard guarantee against the raw prediction; acceleration and velocity windows.
-        let v_max = stoppable_velocity(raw[1] - x, a_l, h);
-        let v_min = -stoppable_velocity(x - raw[0], a_l, h);
+        // Farther than `free.hard_m` from the prediction its velocity is at least the
+        // hardware limit, which then binds alone (±∞ in its place: the same `min`).
+        let v_max = if raw[1] - x >= free.hard_m {
+            f64::INFINITY
+        } else {
+            stoppable_velocity(raw[1] - x, a_l, h)
+        };
+        let v_min = if x - raw[0] >= free.hard_m {
+            f64::NEG_INFINITY
+        } else {
+            -stoppable_velocity(x - raw[0], a_l, h)
+        };
         let hi = (v + h * a_l).min(v_max).min(p.hard_velocity_limit);
         let lo = (v - h * a_l).max(v_min).max(-p.hard_velocity_limit);
         let (v_new, infeasible) = if lo <= hi {
             (wanted.clamp(lo, hi), false)
         } else {
+            let v_max = stoppable_velocity(raw[1] - x, a_l, h);
+            let v_min = -stoppable_velocity(x - raw[0], a_l, h);
             // The prediction moved inside the stopping distance (e.g. a rotation shrank it).
             // The acceleration limit wins: the strongest braking towards the boundary that
             // the acceleration and velocity limits allow. The prediction may be passed; the
@@ -222,6 +304,49 @@ impl AxisState {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+        /// Skipping the square roots farther than the free distances changes no bit of the
+        /// step, anywhere around the limits, at any speed, demand and rate, seed's law or
+        /// smooth braking.
+        #[test]
+        fn the_skipped_square_roots_change_no_bit(
+            x in -1.5f64..1.5,
+            v in -0.7f64..0.7,
+            accel_d in -8.0f64..8.0,
+            raw_neg in -1.3f64..0.2,
+            raw_pos in -0.2f64..1.3,
+            smooth in proptest::bool::ANY,
+            rate_hz in proptest::prop_oneof![
+                proptest::strategy::Just(30.0f64),
+                proptest::strategy::Just(500.0),
+                proptest::strategy::Just(2000.0),
+            ],
+        ) {
+            let p = BrakeAxis {
+                band: if smooth { 0.05 } else { 0.0 },
+                boundary_accel: if smooth { 1.5 } else { 0.0 },
+                ..axis()
+            };
+            let h = 1.0 / rate_hz;
+            let free = p.free_distances(h);
+            proptest::prop_assert!(free.boundary_m.is_finite() && free.hard_m.is_finite());
+            let none = FreeDistances {
+                boundary_m: f64::INFINITY,
+                hard_m: f64::INFINITY,
+            };
+            let state = AxisState { position: x, velocity: v };
+            let (mut a, mut b) = (state, state);
+            let sa = a.brake_and_step_clear_of(accel_d, [raw_neg, raw_pos], &p, &free, h);
+            let sb = b.brake_and_step_clear_of(accel_d, [raw_neg, raw_pos], &p, &none, h);
+            proptest::prop_assert_eq!(sa.accel.to_bits(), sb.accel.to_bits());
+            proptest::prop_assert_eq!(sa.limits.map(f64::to_bits), sb.limits.map(f64::to_bits));
+            proptest::prop_assert_eq!((sa.braking, sa.infeasible), (sb.braking, sb.infeasible));
+            proptest::prop_assert_eq!(a.position.to_bits(), b.position.to_bits());
+            proptest::prop_assert_eq!(a.velocity.to_bits(), b.velocity.to_bits());
+        }
+    }
 
     fn axis() -> BrakeAxis {
         BrakeAxis {

@@ -147,6 +147,8 @@ pub struct Feasibility {
     poses: [Pose; 2],
     /// Lengths of `p₁` and `p₂`, m.
     lengths: [[f64; 6]; 2],
+    /// Leg velocities of the last step, `(l₁ − l₂)/dt`, m/s (kept with `lengths`).
+    leg_v: [f64; 6],
     /// `limits.legs.free_distance()`, computed once (see [`LegEnvelope::free_distance`]).
     free_m: f64,
 }
@@ -155,12 +157,22 @@ impl Feasibility {
     /// A stage at rest at `pose`.
     pub fn new(geometry: &Geometry, limits: FeasibilityLimits, pose: Pose) -> Feasibility {
         let l = lengths(geometry, &pose);
-        Feasibility {
+        let mut stage = Feasibility {
             free_m: limits.legs.free_distance(),
             limits,
             poses: [pose; 2],
             lengths: [l; 2],
-        }
+            leg_v: [0.0; 6],
+        };
+        stage.update_leg_velocities();
+        stage
+    }
+
+    /// `leg_v` of the current `lengths` and step.
+    fn update_leg_velocities(&mut self) {
+        let dt = self.limits.legs.dt_s;
+        let [l1, l2] = &self.lengths;
+        self.leg_v = std::array::from_fn(|i| (l1[i] - l2[i]) / dt);
     }
 
     /// At rest at `pose`.
@@ -173,6 +185,7 @@ impl Feasibility {
     pub fn set_history(&mut self, geometry: &Geometry, last: Pose, before: Pose) {
         self.poses = [last, before];
         self.lengths = [lengths(geometry, &last), lengths(geometry, &before)];
+        self.update_leg_velocities();
     }
 
     /// The limits.
@@ -184,6 +197,7 @@ impl Feasibility {
     pub fn set_limits(&mut self, limits: FeasibilityLimits) {
         self.free_m = limits.legs.free_distance();
         self.limits = limits;
+        self.update_leg_velocities();
     }
 
     /// The last commanded pose.
@@ -198,17 +212,16 @@ impl Feasibility {
 
     /// Leg velocities of the last step, m/s.
     pub fn leg_velocities(&self) -> [f64; 6] {
-        let dt = self.limits.legs.dt_s;
-        std::array::from_fn(|i| (self.lengths[0][i] - self.lengths[1][i]) / dt)
+        self.leg_v
     }
 
     /// Whether `pose` with lengths `l` passes every check from the current history,
     /// including [`Feasibility::stoppable`].
     pub fn admits(&self, pose: &Pose, l: &[f64; 6]) -> bool {
         let e = &self.limits.legs;
-        let [l1, l2] = &self.lengths;
+        let l1 = &self.lengths[0];
         pose.is_finite()
-            && (0..6).all(|i| e.admits_clear_of(l1[i], (l1[i] - l2[i]) / e.dt_s, l[i], self.free_m))
+            && (0..6).all(|i| e.admits_clear_of(l1[i], self.leg_v[i], l[i], self.free_m))
             && self.admits_pose(pose)
             && self.stoppable(pose, l)
     }
@@ -232,7 +245,10 @@ impl Feasibility {
         let (p, p1) = (pose.to_array(), self.poses[0].to_array());
         let l1 = &self.lengths[0];
         let v: [f64; 6] = std::array::from_fn(|i| (p[i] - p1[i]) / h);
-        let t_stop = self.stop_time(&std::array::from_fn(|i| (l[i] - l1[i]) / h), &v);
+        // The fastest leg's speed: `max |Δlᵢ| / h` is `max |Δlᵢ / h|` bit for bit (division
+        // by the same positive `h` is correctly rounded, so non-decreasing).
+        let dl_max = (0..6).fold(0.0f64, |m, i| m.max((l[i] - l1[i]).abs()));
+        let t_stop = self.stop_time(dl_max / h, &v);
         if t_stop.is_nan() {
             return false;
         }
@@ -254,11 +270,8 @@ impl Feasibility {
     fn stop_factor(&self) -> f64 {
         let h = self.limits.legs.dt_s;
         let [p1, p2] = [self.poses[0].to_array(), self.poses[1].to_array()];
-        let [l1, l2] = &self.lengths;
-        let t_stop = self.stop_time(
-            &std::array::from_fn(|i| (l1[i] - l2[i]) / h),
-            &std::array::from_fn(|i| (p1[i] - p2[i]) / h),
-        );
+        let leg_speed = self.leg_v.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let t_stop = self.stop_time(leg_speed, &std::array::from_fn(|i| (p1[i] - p2[i]) / h));
         if t_stop > h {
             1.0 - h / t_stop
         } else {
@@ -266,15 +279,14 @@ impl Feasibility {
         }
     }
 
-    /// The time `T` of a linear stop from the leg velocities `leg_v` and the pose velocity
-    /// `pose_v` with every deceleration inside `stop_decel_fraction` of its limit.
-    fn stop_time(&self, leg_v: &[f64; 6], pose_v: &[f64; 6]) -> f64 {
+    /// The time `T` of a linear stop from the fastest leg's speed `leg_speed` and the pose
+    /// velocity `pose_v` with every deceleration inside `stop_decel_fraction` of its limit.
+    fn stop_time(&self, leg_speed: f64, pose_v: &[f64; 6]) -> f64 {
         let lim = &self.limits;
         let f = lim.stop_decel_fraction;
-        let mut t = 0.0f64;
-        for v in leg_v {
-            t = t.max(v.abs() / (f * lim.legs.accel_limit_mps2));
-        }
+        // One leg limit for all six: the fastest leg's time is the largest (the division is
+        // non-decreasing in the speed).
+        let mut t = 0.0f64.max(leg_speed / (f * lim.legs.accel_limit_mps2));
         for k in 0..3 {
             t = t.max(pose_v[k].abs() / (f * lim.translational_accel_mps2[k]));
             t = t.max(pose_v[3 + k].abs() / (f * lim.angle_accel_radps2[k]));
@@ -322,6 +334,7 @@ impl Feasibility {
         };
         self.poses = [out.pose, self.poses[0]];
         self.lengths = [out.lengths_m, self.lengths[0]];
+        self.update_leg_velocities();
         out
     }
 

@@ -180,6 +180,10 @@ pub struct Engine<C = Selected> {
     felt: FeltCue,
     /// The pose of the command actually sent (after the limiter), for status and record.
     pose_sent: Pose,
+    /// The six lengths of `pose_sent` when they are known without solving: the target's
+    /// (eq. A1, computed once by the cueing or by [`Engine::command`]) when the limiter
+    /// passed it; `None` after a limited command, whose pose is solved back.
+    lengths_sent: Option<[f64; 6]>,
     input: Option<AircraftState>,
     cue_pose: Pose,
     params_blend: Option<ParamsBlend>,
@@ -278,6 +282,7 @@ impl<C: Cueing> Engine<C> {
             cmd_tracker: commanded_tracker(park),
             felt: FeltCue::default(),
             pose_sent: park,
+            lengths_sent: Some(park_lengths),
             input: None,
             cue_pose: Pose::NEUTRAL,
             params_blend: None,
@@ -568,9 +573,10 @@ impl<C: Cueing> Engine<C> {
     /// The pose of the last command sent, when the measured lengths are bitwise that
     /// command's (an ideal base echoing it: replay, tune, the simulator) and that pose
     /// reproduces them, checked here, to [`ECHO_RESIDUAL_M`]: a solution the Newton
-    /// solve would accept (its tolerance is 1e-7 m; the pose sent is the target, within
-    /// 1e-13 m of its lengths, or the command solved back to 1e-13 m), so solving again
-    /// is skipped. Lengths outside the solver's range are left to it (its error is a
+    /// solve would accept (its tolerance is 1e-7 m; the pose sent is the target, whose
+    /// lengths the command is within 1e-13 m of, or the command solved back to 1e-13 m),
+    /// so solving again is skipped. The pose's own lengths are the target's, computed once
+    /// this tick ([`Engine::sent_pose_lengths`]), after a limited command computed here. Lengths outside the solver's range are left to it (its error is a
     /// fault), and every [`ECHO_SOLVE_EVERY`]th tick is solved anyway, so the solver still
     /// forms a new Jacobian and checks its condition regularly: its factorization ages
     /// with every accepted pose and is renewed after 64 ticks (`REUSE_MAX_TICKS`), i.e.
@@ -584,12 +590,20 @@ impl<C: Cueing> Engine<C> {
         let g = &self.params.geometry;
         let (lo, hi) = (g.l_min(), g.l_max());
         let pose = self.pose_sent;
-        let own = kinematics::lengths(g, &pose);
+        let own = self.sent_pose_lengths();
         let exact = lengths
             .iter()
             .zip(own.iter())
             .all(|(l, o)| (lo..=hi).contains(l) && (l - o).abs() <= ECHO_RESIDUAL_M);
         exact.then_some(pose)
+    }
+
+    /// The six lengths of the pose sent: those eq. (A1) gave for it this tick (bit for bit
+    /// what `kinematics::lengths` computes again: the same sines, cosines and sums), else
+    /// computed.
+    fn sent_pose_lengths(&self) -> [f64; 6] {
+        self.lengths_sent
+            .unwrap_or_else(|| kinematics::lengths(&self.params.geometry, &self.pose_sent))
     }
 
     /// Phase 1½ (issue 14 item 1): no command before the driver's feedback seeds the
@@ -638,7 +652,8 @@ impl<C: Cueing> Engine<C> {
             return;
         }
         let cmd = self.lengths_cmd;
-        let exact = kinematics::lengths(&self.params.geometry, &self.pose_sent)
+        let exact = self
+            .sent_pose_lengths()
             .iter()
             .zip(cmd.iter())
             .all(|(a, b)| (a - b).abs() < 1e-6);
@@ -979,6 +994,7 @@ impl<C: Cueing> Engine<C> {
             };
             self.felt = self.felt_monitor.step(&commanded_pose);
             self.pose_sent = commanded_pose;
+            self.lengths_sent = None;
             return commanded_pose;
         }
         // The next limited command is solved from here.
@@ -997,6 +1013,8 @@ impl<C: Cueing> Engine<C> {
             _ => self.felt_monitor.step(&target),
         };
         self.pose_sent = target;
+        // Passed: the target's lengths are finite and this tick's (`Engine::command`).
+        self.lengths_sent = Some(self.lengths_target);
         target
     }
 

@@ -16,8 +16,11 @@
 //!
 //! Tracking: the desired velocity is the target's own velocity (differenced, feed-forward) plus
 //! a closing term on the remaining error no larger than the speed from which the error can
-//! still be stopped out, so a target that respects the limits is reproduced exactly and a step
-//! in the target is closed smoothly without overshoot.
+//! still be stopped out, so a target that respects the limits is reproduced and a step in the
+//! target is closed smoothly without overshoot. A leg in step with its target (within
+//! [`IN_STEP_M`] of the last one) whose next target lies inside the window is given that
+//! target bit for bit: the command the driver gets is the pipeline's own, and the step costs
+//! one division instead of the law's square root and three.
 //!
 //! Pure: no clock, no allocation; `Copy` state.
 
@@ -49,6 +52,11 @@ pub struct LegReport {
 
 pub use motiond_core::limits::stopping_speed;
 
+/// How close to the last target a leg must be for a reachable target to be passed on
+/// unchanged ([`limit_leg`]): 1 nm, far below any actuator's resolution and well above the
+/// rounding of a length near 4 m (≈ 1e-15 m).
+pub const IN_STEP_M: f64 = 1e-9;
+
 /// One tick of one leg: the new commanded state for `target_m` given the previous state and
 /// the previous target (`prev_target_m`, for the feed-forward velocity).
 ///
@@ -73,6 +81,7 @@ fn free_distance(p: &LimiterParams) -> f64 {
 }
 
 /// [`limit_leg`] given `free_m` of [`free_distance`] (computed once per step of six legs).
+#[inline]
 fn limit_leg_clear_of(
     p: &LimiterParams,
     free_m: f64,
@@ -80,10 +89,53 @@ fn limit_leg_clear_of(
     target_m: f64,
     prev_target_m: f64,
 ) -> (LegState, LegReport) {
+    let window = window(p, free_m, state);
+    // In step: the leg is where the last target was (to `IN_STEP_M`) and this target is
+    // reachable inside the window and the range. Then the target itself is the command, bit
+    // for bit: what the tracking law gives up to its rounding (`l + v·dt`) and a closing
+    // speed of at most `IN_STEP_M / dt` (0.5 µm/s at 500 Hz), and the new state is checked
+    // against the same window as the law's. A NaN fails every comparison and takes the law.
+    let l = state.position_m;
+    if (prev_target_m - l).abs() <= IN_STEP_M && (p.lo_m..=p.hi_m).contains(&target_m) {
+        let v_target = (target_m - l) / p.dt_s;
+        if v_target >= window.0 && v_target <= window.1 {
+            let state = LegState {
+                position_m: target_m,
+                velocity_mps: v_target,
+            };
+            return (state, LegReport::default());
+        }
+    }
+    track(p, window, state, target_m, prev_target_m)
+}
+
+/// The feasible velocity window `[lo, hi]` of the next step from `state`: the acceleration
+/// window around its velocity, the velocity limit and the braking speed towards each bound
+/// (beyond `free_m` from a bound its braking speed is at least `vmax`, `free_distance`).
+#[inline]
+fn window(p: &LimiterParams, free_m: f64, state: LegState) -> (f64, f64) {
+    let (l, v) = (state.position_m, state.velocity_mps);
+    let (a, dt, vmax) = (p.accel_limit_mps2, p.dt_s, p.velocity_limit_mps);
+    let up_max = p.braking_speed(p.hi_m - l, free_m);
+    let down_max = p.braking_speed(l - p.lo_m, free_m);
+    let window_lo = (v - a * dt).max(-vmax).max(-down_max);
+    let window_hi = (v + a * dt).min(vmax).min(up_max);
+    (window_lo, window_hi)
+}
+
+/// The tracking law inside `window` (see the module docs and [`limit_leg`]); out of line:
+/// in step, a reachable target passes without it.
+#[inline(never)]
+fn track(
+    p: &LimiterParams,
+    (window_lo, window_hi): (f64, f64),
+    state: LegState,
+    target_m: f64,
+    prev_target_m: f64,
+) -> (LegState, LegReport) {
     let mut report = LegReport::default();
     let (l, v) = (state.position_m, state.velocity_mps);
     let (a, dt, vmax) = (p.accel_limit_mps2, p.dt_s, p.velocity_limit_mps);
-
     let desired = if target_m.is_finite() {
         // target − l = (target − prev_target) + (prev_target − l): the target's own motion
         // this tick (feed-forward) plus the error left from the last tick (closed no faster
@@ -102,13 +154,6 @@ fn limit_leg_clear_of(
         report.non_finite_target = true;
         0.0
     };
-
-    // Braking envelope: speed towards each bound from which the bound can still be kept.
-    // Beyond `free_m` from a bound its braking speed is at least `vmax` (`free_distance`).
-    let up_max = p.braking_speed(p.hi_m - l, free_m);
-    let down_max = p.braking_speed(l - p.lo_m, free_m);
-    let window_lo = (v - a * dt).max(-vmax).max(-down_max);
-    let window_hi = (v + a * dt).min(vmax).min(up_max);
 
     let v_new = if window_lo <= window_hi {
         desired.clamp(window_lo, window_hi)
@@ -368,6 +413,26 @@ mod tests {
     }
 
     #[test]
+    fn a_reachable_target_is_commanded_bit_for_bit_once_in_step() {
+        // The slow sinusoid of the test above, after a 2 cm step the law closes first.
+        let mut lim = Limiter::new(P, [3.28; 6]);
+        let mut exact_from = None;
+        for k in 0..3000 {
+            let t = k as f64 * P.dt_s;
+            let target = 3.3 + 0.05 * (1.0 - (std::f64::consts::PI * t).cos());
+            let (out, _) = lim.step(&[target; 6]);
+            match exact_from {
+                None if out[0].to_bits() == target.to_bits() => exact_from = Some(k),
+                None => {}
+                Some(_) => assert_eq!(out[0].to_bits(), target.to_bits(), "tick {k}"),
+            }
+        }
+        // 2 cm at the law's closing speed: about 0.25 s; every command after it is the target.
+        let from = exact_from.expect("never in step");
+        assert!((50..=400).contains(&from), "in step from tick {from}");
+    }
+
+    #[test]
     fn a_step_is_closed_within_the_limits_without_overshoot() {
         let mut lim = Limiter::new(P, [3.0; 6]);
         let mut prev = LegState {
@@ -528,6 +593,29 @@ mod tests {
                 prop_assert_eq!(a.position_m.to_bits(), b.position_m.to_bits());
                 prop_assert_eq!(a.velocity_mps.to_bits(), b.velocity_mps.to_bits());
                 prop_assert_eq!(ra, rb);
+            }
+        }
+
+        /// In step, the target passed on is what the tracking law gives, to its rounding:
+        /// the pass-through changes no command by more than 1e-12 m, and only where the law
+        /// would not have limited it.
+        #[test]
+        fn the_pass_through_is_the_tracking_law_to_its_rounding(
+            l in 2.6262f64..4.1302,
+            v in -0.61f64..0.61,
+            dl in -0.0015f64..0.0015,
+            rate_hz in prop_oneof![Just(30.0f64), Just(500.0), Just(2000.0)],
+        ) {
+            let p = LimiterParams { dt_s: 1.0 / rate_hz, ..P };
+            let s = LegState { position_m: l, velocity_mps: v };
+            let target = l + dl * 500.0 / rate_hz;
+            let (got, report) = limit_leg(&p, s, target, l);
+            let (law, law_report) = track(&p, window(&p, f64::INFINITY, s), s, target, l);
+            prop_assert!((got.position_m - law.position_m).abs() <= 1e-12);
+            prop_assert!((got.velocity_mps - law.velocity_mps).abs() <= 1e-12 * rate_hz);
+            prop_assert_eq!(report, law_report);
+            if got.position_m.to_bits() == target.to_bits() {
+                prop_assert!(!law_report.limited);
             }
         }
 

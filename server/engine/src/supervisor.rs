@@ -658,10 +658,10 @@ impl Supervisor {
     /// The target pose of this tick; `cue` is the faded washout pose around neutral, used
     /// while the motion follows the cue.
     pub fn target(&mut self, tick: u64, cue: &Pose) -> Pose {
-        let target = match self.motion {
-            Motion::Still(pose) => pose,
+        let target = match &self.motion {
+            Motion::Still(pose) => *pose,
             Motion::Cue => *cue,
-            Motion::Ramp {
+            &Motion::Ramp {
                 from,
                 to,
                 start_tick,
@@ -674,7 +674,7 @@ impl Supervisor {
                 }
                 pose
             }
-            Motion::Coast(coast) => {
+            &Motion::Coast(coast) => {
                 let pose = coast.pose(tick);
                 if coast.done(tick) {
                     self.finish_ramp(tick, coast.to());

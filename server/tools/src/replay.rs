@@ -151,6 +151,11 @@ impl Replayer {
         ))
     }
 
+    /// Engine ticks run so far (the engage, the trim and the flight's).
+    pub fn ticks(&self) -> u64 {
+        self.rig.tick_index()
+    }
+
     /// The fixed step, s.
     pub fn step_s(&self) -> f64 {
         self.rig.engine().params().dt_s()

@@ -116,6 +116,8 @@ pub struct Evaluator {
     /// The engine of the current run: a copy of `held`.
     engine: Replayer,
     recorder: FidelityRecorder,
+    /// Hold ticks the trim of the last run took.
+    trim_ticks: u64,
 }
 
 impl Evaluator {
@@ -129,6 +131,7 @@ impl Evaluator {
             engine: held.clone(),
             held,
             recorder,
+            trim_ticks: 0,
         })
     }
 
@@ -151,12 +154,15 @@ impl Evaluator {
         self.engine.set_washout(*params)?;
         self.engine.idle();
         self.recorder.clear();
+        self.trim_ticks = 0;
         self.recorder
             .set_tilt_rate_limit(params.tilt_rate_limit_radps);
         let Some(first) = flight.samples.first() else {
             return Ok(());
         };
+        let before_trim = self.engine.ticks();
         self.engine.trim_held(&first.state)?;
+        self.trim_ticks = self.engine.ticks() - before_trim;
         let limited_before = self.engine.limited_ticks();
         let recorder = &mut self.recorder;
         for (_, i) in StepTimes::new(&flight.samples, self.engine.step_s()) {
@@ -178,6 +184,12 @@ impl Evaluator {
     /// The recorder of the last run.
     pub fn recorder(&self) -> &FidelityRecorder {
         &self.recorder
+    }
+
+    /// The hold ticks of the last run's trim (the seed's trim option on its first sample,
+    /// before the flight's steps).
+    pub fn trim_ticks(&self) -> u64 {
+        self.trim_ticks
     }
 }
 
