@@ -794,29 +794,27 @@ impl<C: Cueing> Engine<C> {
         } else if !open && !self.fade.is_zero() && self.fade_out.is_none() {
             self.start_fade_out(tick);
         }
-        let (out, gain) = match (self.host_live, self.input, gate) {
+        let (input, gain) = match (self.host_live, self.input, gate) {
             (true, Some(state), Gate::Open) => {
                 let g = self.fade.step(true);
                 let input = self.intensity.apply(&state);
                 if self.fade_on_input {
-                    (self.cueing.step(&scale_about_level(&input, g)), 1.0)
+                    (scale_about_level(&input, g), 1.0)
                 } else {
-                    (self.cueing.step(&input), g)
+                    (input, g)
                 }
             }
-            (true, Some(_), Gate::Closed(held)) if !self.fade.is_zero() => (
-                self.cueing.step(&self.intensity.apply(&held)),
-                self.fade_down(tick),
-            ),
+            (true, Some(_), Gate::Closed(held)) if !self.fade.is_zero() => {
+                (self.intensity.apply(&held), self.fade_down(tick))
+            }
             _ if self.fade.is_zero() => {
                 self.reset_cueing();
                 return self.blend_params(tick, Pose::NEUTRAL);
             }
-            _ => (
-                self.cueing.step(&AircraftState::level()),
-                self.fade_down(tick),
-            ),
+            _ => (AircraftState::level(), self.fade_down(tick)),
         };
+        // One call site: the output is built in place, not moved out of a match arm.
+        let out = self.cueing.step(&input);
         self.cueing_stepped = true;
         probe.washout(&out);
         let (cue_pose, felt) = (*out.pose(), *out.felt());
@@ -829,7 +827,7 @@ impl<C: Cueing> Engine<C> {
             lengths_m: out.lengths_m().copied(),
             felt,
         });
-        let pose = match self.fade_out {
+        let pose = match &self.fade_out {
             Some((coast, _)) => coast.pose(tick),
             None => scale_pose(&cue_pose, gain),
         };
@@ -880,7 +878,7 @@ impl<C: Cueing> Engine<C> {
     /// next). A gain of zero therefore always comes with a neutral command: one tick ahead,
     /// the status showed a zero gain with the cab up to `10/n³` of its way short of neutral.
     fn fade_down(&mut self, tick: u64) -> f64 {
-        match self.fade_out {
+        match &self.fade_out {
             Some((coast, from)) => {
                 self.fade.set_ramp(from * coast.remaining(tick));
                 self.fade.gain()

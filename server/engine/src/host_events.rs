@@ -155,6 +155,10 @@ struct Seen {
 #[derive(Debug, Clone, Copy)]
 pub struct HostEvents {
     params: HostEventParams,
+    /// `‖f‖² > force_spike_sq` is `‖f‖ > force_spike_mps2` bit for bit ([`sqrt_threshold`]).
+    force_spike_sq: f64,
+    /// The same for `rate_spike_radps`.
+    rate_spike_sq: f64,
     last: Option<Seen>,
     /// Arrival of the last sample whose motion changed.
     motion_changed_ns: u64,
@@ -179,6 +183,8 @@ impl HostEvents {
     /// Detectors that have seen nothing, gate open.
     pub fn new(params: HostEventParams) -> HostEvents {
         HostEvents {
+            force_spike_sq: sqrt_threshold(params.force_spike_mps2),
+            rate_spike_sq: sqrt_threshold(params.rate_spike_radps),
             params,
             last: None,
             motion_changed_ns: 0,
@@ -321,9 +327,10 @@ impl HostEvents {
     }
 
     fn spike(&self, s: &AircraftState) -> Option<HostEvent> {
-        if s.specific_force_mps2.norm() > self.params.force_spike_mps2 {
+        // `‖v‖ > limit` without the square root (every sample is judged).
+        if s.specific_force_mps2.norm_squared() > self.force_spike_sq {
             Some(HostEvent::Jump(JumpKind::Force))
-        } else if s.rates_radps.norm() > self.params.rate_spike_radps {
+        } else if s.rates_radps.norm_squared() > self.rate_spike_sq {
             Some(HostEvent::Jump(JumpKind::Rate))
         } else {
             None
@@ -361,6 +368,35 @@ impl HostEvents {
         (rotated - explained > self.params.attitude_jump_rad)
             .then_some(HostEvent::Jump(JumpKind::Attitude))
     }
+}
+
+/// The largest `t` whose square root is at most `limit` as computed: `f64::sqrt` is
+/// correctly rounded, so non-decreasing, and for every `q`, `q.sqrt() > limit` exactly when
+/// `q > t` (what `nalgebra`'s `norm` is: the square root of `norm_squared`). Found from
+/// `limit²` one unit in the last place at a time (a step or two) and so checked, not
+/// assumed. NaN for a NaN limit (no comparison passes, as with the root), −1 below zero
+/// (every norm passes), infinite for an infinite one (none does).
+fn sqrt_threshold(limit: f64) -> f64 {
+    if limit.is_nan() {
+        return f64::NAN;
+    }
+    if limit < 0.0 {
+        return -1.0;
+    }
+    if limit == f64::INFINITY {
+        return f64::INFINITY;
+    }
+    // Neighbours of a finite t ≥ 0 (its bits are ordered as its values).
+    let up = |t: f64| f64::from_bits(t.to_bits() + 1);
+    let down = |t: f64| f64::from_bits(t.to_bits() - 1);
+    let mut t = (limit * limit).min(f64::MAX);
+    while t > 0.0 && t.sqrt() > limit {
+        t = down(t);
+    }
+    while t < f64::MAX && up(t).sqrt() <= limit {
+        t = up(t);
+    }
+    t
 }
 
 /// Whether the motion (specific force, body rates) of two samples differs at all.

@@ -267,7 +267,12 @@ impl Replayer {
     pub fn trim_held(&mut self, state: &AircraftState) -> Result<(), ReplayError> {
         let max_steps = (MAX_TRIM_S / self.step_s()).ceil() as u64;
         for _ in 0..max_steps {
-            if self.step(state)?.flags.trim_converged {
+            // The flag read inside the tick (no copy of the output per hold tick).
+            let mut converged = false;
+            if !self.step_into(state, &mut |o| converged = o.flags.trim_converged)? {
+                return Err(self.left_cue());
+            }
+            if converged {
                 break;
             }
         }

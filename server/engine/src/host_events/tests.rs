@@ -453,3 +453,44 @@ fn no_detection_on_any_bundled_flight() {
     // The six flights of data/ (the shared copy of the doublets, when present, once more).
     assert!(flights >= 6, "{flights} flights found");
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+    /// The spike detectors' squared thresholds decide as the norms did, bit for bit: at the
+    /// threshold's own neighbours (a few units in the last place either side of `limit²`)
+    /// and anywhere around it.
+    #[test]
+    fn the_squared_spike_threshold_decides_as_the_norm(
+        limit in 1e-3f64..1e3,
+        scale in 0.5f64..2.0,
+        v in proptest::array::uniform3(-1.0f64..1.0),
+    ) {
+        let t = sqrt_threshold(limit);
+        let (below, above) = (f64::from_bits(t.to_bits() - 1), f64::from_bits(t.to_bits() + 1));
+        proptest::prop_assert!(t.sqrt() <= limit && below.sqrt() <= limit);
+        proptest::prop_assert!(above.sqrt() > limit);
+        let sq = limit * limit;
+        for k in -4i64..=4 {
+            let q = f64::from_bits((sq.to_bits() as i64 + k) as u64);
+            proptest::prop_assert_eq!(q.sqrt() > limit, q > t, "q {}", q);
+        }
+        let mut w = AircraftState::level().specific_force_mps2;
+        for k in 0..3 {
+            w[k] = v[k] * limit * scale;
+        }
+        proptest::prop_assert_eq!(w.norm() > limit, w.norm_squared() > t);
+    }
+}
+
+#[test]
+fn the_squared_spike_thresholds_of_odd_limits() {
+    assert!(sqrt_threshold(f64::NAN).is_nan());
+    assert_eq!(sqrt_threshold(f64::INFINITY), f64::INFINITY);
+    assert!(sqrt_threshold(-1.0) < 0.0);
+    assert_eq!(sqrt_threshold(0.0), 0.0);
+    // The defaults (10 g, 10 rad/s): within an ulp or two of the square.
+    for limit in [HostEventParams::default().force_spike_mps2, 10.0] {
+        let t = sqrt_threshold(limit);
+        assert!((t - limit * limit).abs() <= 4.0 * f64::EPSILON * limit * limit);
+    }
+}
