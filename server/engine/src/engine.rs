@@ -576,13 +576,13 @@ impl<C: Cueing> Engine<C> {
     /// solve would accept (its tolerance is 1e-7 m; the pose sent is the target, whose
     /// lengths the command is within 1e-13 m of, or the command solved back to 1e-13 m),
     /// so solving again is skipped. The pose's own lengths are the target's, computed once
-    /// this tick ([`Engine::sent_pose_lengths`]), after a limited command computed here. Lengths outside the solver's range are left to it (its error is a
-    /// fault), and every [`ECHO_SOLVE_EVERY`]th tick is solved anyway, so the solver still
-    /// forms a new Jacobian and checks its condition regularly: its factorization ages
-    /// with every accepted pose and is renewed after 64 ticks (`REUSE_MAX_TICKS`), i.e.
-    /// on the first or second of these solves, at most 128 ticks apart (or sooner once
-    /// the base has moved 5 cm). Real feedback, never bitwise the command, is solved as
-    /// before.
+    /// this tick ([`Engine::sent_pose_lengths`]; after a limited command, computed here).
+    /// Lengths outside the solver's range are left to it (its error is a fault), and every
+    /// [`ECHO_SOLVE_EVERY`]th tick is solved anyway, so the solver still forms a new
+    /// Jacobian and checks its condition regularly: its factorization ages with every
+    /// accepted pose and is renewed after 64 ticks (`REUSE_MAX_TICKS`), i.e. on the first
+    /// or second of these solves, at most 128 ticks apart (or sooner once the base has
+    /// moved 5 cm). Real feedback, never bitwise the command, is solved as before.
     fn echoed_command(&self, lengths: &[f64; 6]) -> Option<Pose> {
         if lengths != &self.lengths_cmd || self.last_tick % ECHO_SOLVE_EVERY == 0 {
             return None;

@@ -155,7 +155,8 @@ struct Seen {
 #[derive(Debug, Clone, Copy)]
 pub struct HostEvents {
     params: HostEventParams,
-    /// `‖f‖² > force_spike_sq` is `‖f‖ > force_spike_mps2` bit for bit ([`sqrt_threshold`]).
+    /// `‖f‖² > force_spike_sq` is `‖f‖ > force_spike_mps2`, bit for bit
+    /// ([`sqrt_threshold`]).
     force_spike_sq: f64,
     /// The same for `rate_spike_radps`.
     rate_spike_sq: f64,
