@@ -145,10 +145,13 @@ pub struct PipelineOutput {
     pub accel_mps2: [f64; 3],
     /// The six actuator lengths of `pose` (eq. A1), m.
     pub lengths_m: [f64; 6],
-    /// Appendix A's predicted limits at the pose used for braking (raw), m.
+    /// Appendix A's predicted limits at the pose used for braking (raw), m. In hold mode,
+    /// where the translation rests and braking has nothing to do, Table I's ranges (the
+    /// prediction is not evaluated).
     pub predicted_limits: PredictedLimits,
     /// The (soft) limits of the seed's braking law: the prediction / LF, m. `x_d, y_d, z_d`
-    /// may pass them by the soft law's overshoot; they never pass `predicted_limits`.
+    /// may pass them by the soft law's overshoot; they never pass `predicted_limits`. In hold
+    /// mode Table I's ranges, as `predicted_limits`.
     pub braking_limits: PredictedLimits,
     /// Inertial tilt rates from the signal-shaping network `[φ̇_T, θ̇_T, ψ̇_T]`, rad/s.
     pub tilt_rates_radps: [f64; 3],
@@ -542,7 +545,12 @@ impl MotionPipeline {
         self.decoupling.set_tilt(theta_c, phi_c);
         self.trig = EulerTrig::new(a.psi, theta_c, phi_c);
         let euler_rates = [0.0, (theta_c - a.theta) / h, (phi_c - a.phi) / h];
-        let (predicted, braking_limits, accel) = self.brake_all([0.0; 3], &mut flags);
+        // The translation rests (reset above) and has no demand: from rest the braking block
+        // commands nothing whatever the limits (its velocity windows always hold 0, so the
+        // state stays at rest and no flag is set), so Appendix A's prediction is not
+        // evaluated on the trim's ticks; the output carries Table I's ranges in its place.
+        let ranges = translation_ranges(&self.standard);
+        let (predicted, braking_limits, accel) = (ranges, ranges, [0.0; 3]);
         let out = Motion {
             centroid,
             predicted,
@@ -725,6 +733,14 @@ fn brake_axes(p: &WashoutParams, s: &StandardLimits) -> [BrakeAxis; 3] {
         band: p.brake_band_mps,
         boundary_accel: p.brake_boundary_accel_mps2,
     })
+}
+
+/// Table I's translational ranges as limits (hold mode's, see [`PipelineOutput`]).
+fn translation_ranges(s: &StandardLimits) -> PredictedLimits {
+    PredictedLimits {
+        neg: std::array::from_fn(|k| s.position[k].neg),
+        pos: std::array::from_fn(|k| s.position[k].pos),
+    }
 }
 
 fn free_distances(brake: &[BrakeAxis; 3], h: f64) -> [FreeDistances; 3] {

@@ -176,9 +176,14 @@ fn faded(accel_d: f64, outward: f64, excess: f64, b: f64) -> f64 {
 }
 
 /// Largest velocity after one step from which the base can still stop within `gap ≥ 0`.
+/// Never negative: at a gap of zero (or one below the rounding of `a²h²`) the root is `a·h`
+/// only to its rounding, and `−a·h + √(a²h²)` came out at ±3e-17 m/s. A negative `v_max`
+/// with a positive `v_min` (both gaps zero: the prediction at the position on both sides)
+/// crossed the hard guarantee's bounds and made its clamp panic (property test
+/// `from_rest_without_demand_nothing_is_braked_whatever_the_limits`).
 #[inline]
 fn stoppable_velocity(gap: f64, a: f64, h: f64) -> f64 {
-    -a * h + (a * a * h * h + 2.0 * a * gap.max(0.0)).sqrt()
+    (-a * h + (a * a * h * h + 2.0 * a * gap.max(0.0)).sqrt()).max(0.0)
 }
 
 impl AxisState {
@@ -345,6 +350,39 @@ mod tests {
             proptest::prop_assert_eq!((sa.braking, sa.infeasible), (sb.braking, sb.infeasible));
             proptest::prop_assert_eq!(a.position.to_bits(), b.position.to_bits());
             proptest::prop_assert_eq!(a.velocity.to_bits(), b.velocity.to_bits());
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+        /// From rest with no demand the block commands nothing, whatever the limits (on
+        /// either side of the position, crossed, or zero), at any rate, seed's law or smooth
+        /// braking: the pipeline's hold mode relies on it to skip the prediction.
+        #[test]
+        fn from_rest_without_demand_nothing_is_braked_whatever_the_limits(
+            raw_neg in -1.5f64..1.5,
+            raw_pos in -1.5f64..1.5,
+            smooth in proptest::bool::ANY,
+            rate_hz in proptest::prop_oneof![
+                proptest::strategy::Just(30.0f64),
+                proptest::strategy::Just(500.0),
+                proptest::strategy::Just(2000.0),
+            ],
+        ) {
+            let p = BrakeAxis {
+                band: if smooth { 0.05 } else { 0.0 },
+                boundary_accel: if smooth { 1.5 } else { 0.0 },
+                ..axis()
+            };
+            let h = 1.0 / rate_hz;
+            for raw in [[raw_neg, raw_pos], [0.0, 0.0], [raw_neg, raw_neg], [raw_pos, raw_pos]] {
+                let mut s = AxisState::default();
+                let st = s.brake_and_step(0.0, raw, &p, h);
+                proptest::prop_assert_eq!(st.accel.to_bits(), 0.0f64.to_bits());
+                proptest::prop_assert!(!st.braking && !st.infeasible);
+                proptest::prop_assert_eq!(s.position.to_bits(), 0.0f64.to_bits());
+                proptest::prop_assert_eq!(s.velocity.to_bits(), 0.0f64.to_bits());
+            }
         }
     }
 
