@@ -40,7 +40,10 @@
 //! With [`MotionPipeline::set_hold`]`(true)` each step sets the low-pass filters to their
 //! steady state for the current input, keeps the translational, high-pass and shaping states
 //! at rest, and makes one trim iteration of `θ, φ` ([`crate::washout::trim`]). Releasing hold
-//! continues from the trimmed attitude with zero error signals: no transient.
+//! continues from the trimmed attitude with zero error signals: no transient. The translation
+//! resting without demand, braking has nothing to do (from rest it commands nothing whatever
+//! the limits), so Appendix A's prediction is not evaluated in hold; the output reports
+//! Table I's ranges as its limits there.
 
 use nalgebra::Vector3;
 
