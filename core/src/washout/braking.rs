@@ -310,6 +310,24 @@ impl AxisState {
 mod tests {
     use super::*;
 
+    /// The rates the properties run at.
+    fn rates() -> impl proptest::strategy::Strategy<Value = f64> {
+        proptest::prop_oneof![
+            proptest::strategy::Just(30.0f64),
+            proptest::strategy::Just(500.0),
+            proptest::strategy::Just(2000.0),
+        ]
+    }
+
+    /// [`axis`] with the seed's law, or with smooth braking on.
+    fn law(smooth: bool) -> BrakeAxis {
+        BrakeAxis {
+            band: if smooth { 0.05 } else { 0.0 },
+            boundary_accel: if smooth { 1.5 } else { 0.0 },
+            ..axis()
+        }
+    }
+
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
         /// Skipping the square roots farther than the free distances changes no bit of the
@@ -323,17 +341,9 @@ mod tests {
             raw_neg in -1.3f64..0.2,
             raw_pos in -0.2f64..1.3,
             smooth in proptest::bool::ANY,
-            rate_hz in proptest::prop_oneof![
-                proptest::strategy::Just(30.0f64),
-                proptest::strategy::Just(500.0),
-                proptest::strategy::Just(2000.0),
-            ],
+            rate_hz in rates(),
         ) {
-            let p = BrakeAxis {
-                band: if smooth { 0.05 } else { 0.0 },
-                boundary_accel: if smooth { 1.5 } else { 0.0 },
-                ..axis()
-            };
+            let p = law(smooth);
             let h = 1.0 / rate_hz;
             let free = p.free_distances(h);
             proptest::prop_assert!(free.boundary_m.is_finite() && free.hard_m.is_finite());
@@ -351,10 +361,7 @@ mod tests {
             proptest::prop_assert_eq!(a.position.to_bits(), b.position.to_bits());
             proptest::prop_assert_eq!(a.velocity.to_bits(), b.velocity.to_bits());
         }
-    }
 
-    proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
         /// From rest with no demand the block commands nothing, whatever the limits (on
         /// either side of the position, crossed, or zero), at any rate, seed's law or smooth
         /// braking: the pipeline's hold mode relies on it to skip the prediction.
@@ -363,17 +370,9 @@ mod tests {
             raw_neg in -1.5f64..1.5,
             raw_pos in -1.5f64..1.5,
             smooth in proptest::bool::ANY,
-            rate_hz in proptest::prop_oneof![
-                proptest::strategy::Just(30.0f64),
-                proptest::strategy::Just(500.0),
-                proptest::strategy::Just(2000.0),
-            ],
+            rate_hz in rates(),
         ) {
-            let p = BrakeAxis {
-                band: if smooth { 0.05 } else { 0.0 },
-                boundary_accel: if smooth { 1.5 } else { 0.0 },
-                ..axis()
-            };
+            let p = law(smooth);
             let h = 1.0 / rate_hz;
             for raw in [[raw_neg, raw_pos], [0.0, 0.0], [raw_neg, raw_neg], [raw_pos, raw_pos]] {
                 let mut s = AxisState::default();
