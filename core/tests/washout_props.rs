@@ -5,8 +5,9 @@
 //! accelerations stay inside Table I, the angles inside Table I's ranges, the tilt rate inside
 //! its limit where one is set, and every output is finite. The pose-space limits are asserted
 //! on every step but those where the feasibility stage had to brake the legs one by one
-//! (`feasibility_fallback`: the legs stay exact there too); those steps are counted and must
-//! stay rare on these extreme inputs (none under a sustained 0.5 g).
+//! (`feasibility_fallback`: the legs stay exact there, the angles within 1° and the
+//! translational acceleration within [`FALLBACK_ACCEL_FACTOR`] × Table I's); those steps are
+//! counted and must stay rare on these extreme inputs (none under a sustained 0.5 g).
 
 use motiond_core::centroid::CentroidOffsets;
 use motiond_core::limits::LegEnvelope;
@@ -64,7 +65,18 @@ struct Checker {
     tilt_limit: Option<f64>,
     steps: usize,
     fallbacks: usize,
+    /// On a fallback step, the translational acceleration allowed, × Table I's.
+    fallback_accel_factor: f64,
 }
+
+/// On a fallback step, the translational acceleration allowed on random violent input, ×
+/// Table I's: the legs braked one by one are drawn back towards coasting until the pose is
+/// inside Table I, and where no blend is (the legs' windows and Table I leave no common
+/// step) the least excess is taken. Seen in about 6000 random cases at 125 Hz: 0–10 steps
+/// past Table I per 1024 cases, at most 1.42 ×. Each leg at its window's edge nearest the
+/// candidate (the stage before): about 200 per 1024 cases, half of them past 1.2 ×, up to
+/// 1.77 × (and 1.93 × in the unit test of `braked_legs`).
+const FALLBACK_ACCEL_FACTOR: f64 = 1.5;
 
 impl Checker {
     fn new(p: &MotionPipeline, tilt_limit: Option<f64>) -> Checker {
@@ -78,6 +90,7 @@ impl Checker {
             tilt_limit,
             steps: 0,
             fallbacks: 0,
+            fallback_accel_factor: FALLBACK_ACCEL_FACTOR,
         }
     }
 
@@ -99,13 +112,12 @@ impl Checker {
         let h2 = e.dt_s * e.dt_s;
         let [p1, p2] = [self.poses[0].to_array(), self.poses[1].to_array()];
         let p = o.pose.to_array();
-        // The leg-by-leg braking keeps the legs exact; the pose-space limits are asserted on
-        // every other step, and the fallback is counted.
-        // On a fallback step (the legs braked one by one, exact for the legs) the angles hold
-        // within 1° and the translational acceleration is the legs' (not checked here).
+        // The leg-by-leg braking keeps the legs exact and its pose's translational
+        // acceleration near Table I's (`fallback_accel_factor`); the angles hold within 1°
+        // there, exactly on every other step; the fallback is counted.
         let (accel_factor, angle_slack) = if o.flags.feasibility_fallback {
             self.fallbacks += 1;
-            (f64::INFINITY, 1.0f64.to_radians())
+            (self.fallback_accel_factor, 1.0f64.to_radians())
         } else {
             (1.0 + 1e-9, 0.0)
         };
@@ -214,7 +226,7 @@ proptest! {
         }
         // No bound on the fallback's share here: the planned stop keeps it out of every
         // recorded flight (0 steps in data/), but violent random segments at this coarse step
-        // (100 Hz) still meet it where a leg turns near its bound (the plan is linear in the
+        // (125 Hz) still meet it where a leg turns near its bound (the plan is linear in the
         // legs, eq. (A1) is not), up to 9 steps in 300 seen; the legs stay exact there.
     }
 

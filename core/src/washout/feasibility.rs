@@ -25,9 +25,10 @@
 //!   along its own direction;
 //! - only if no such `k` exists (counted as `fallback`) each leg takes the velocity of its
 //!   window nearest to the candidate's (as the daemon's limiter does), and the pose is
-//!   solved from those lengths (Newton–Raphson). The legs' accelerations can then add up in
-//!   the pose past Table I's translational limits (README "Design decisions": a known
-//!   defect, measured, whose fix waits for the next preset).
+//!   solved from those lengths (Newton–Raphson). Where the legs' accelerations then add up
+//!   in the pose past Table I's translational limits, each leg's velocity is drawn back
+//!   towards the one of its window nearest its own until the pose passes, else the least
+//!   excess is kept (`Feasibility::braked_legs`).
 //!   Each sampled `k` is also tried projected onto the legs' windows: a leg riding its
 //!   bound leaves every coasting pose off its window by the curvature of eq. (A1), ≈ 1e-9 m
 //!   (the cause of every fallback step of the default and `table-v` on the flights in
@@ -363,19 +364,24 @@ impl Feasibility {
             let mut gentle = *self;
             let lim = &mut gentle.limits;
             lim.translational_accel_mps2 = lim.translational_accel_mps2.map(|a| a * f);
-            let out = gentle.replace(geometry, candidate, candidate_lengths);
+            let out = gentle.replace(geometry, candidate, candidate_lengths, false);
             if !out.fallback && self.admits(&out.pose, &out.lengths_m) {
                 return out;
             }
         }
-        self.replace(geometry, candidate, candidate_lengths)
+        self.replace(geometry, candidate, candidate_lengths, true)
     }
 
+    /// The step that replaces a failing candidate (see the module). `last`: this pass's step
+    /// is the one commanded, whatever it is (the full limits' pass), so where the legs are
+    /// braked one by one their pose is held inside Table I (`braked_legs`);
+    /// the gentle pass keeps the candidate-nearest braking and is discarded there.
     fn replace(
         &self,
         geometry: &Geometry,
         candidate: &Pose,
         candidate_lengths: &[f64; 6],
+        last: bool,
     ) -> FeasibleStep {
         // First the nearest pose inside the angle ranges and the legs' windows: where it
         // passes, that is the step (the motion the limits still allow is kept).
@@ -432,10 +438,10 @@ impl Feasibility {
         let (reference, ref_lengths) = match reference {
             Some(r) => r,
             None => {
-                // The legs need different decelerations: each leg takes the velocity of its
-                // window nearest to the candidate's (exact for the envelope), the pose solved
-                // from those lengths.
-                let b = self.braked_legs(geometry, candidate, candidate_lengths);
+                // The legs need different decelerations: each leg takes a velocity of its
+                // window (exact for the envelope; see `braked_legs` for which), the pose
+                // solved from those lengths.
+                let b = self.braked_legs(geometry, candidate, candidate_lengths, last);
                 if !self.admits_pose(&b.pose) {
                     return b;
                 }
@@ -578,11 +584,89 @@ impl Feasibility {
     /// Each leg at the velocity of its window nearest to the candidate's (as the daemon's
     /// limiter does); the pose solved from the lengths (flagged `fallback`; the lengths are
     /// exact for the envelope, the pose to the inverse transform's tolerance).
+    ///
+    /// In the step's last pass (`towards_coasting`), where that pose passes Table I's
+    /// translational limits or the angle ranges no more (each leg at its window's edge, the
+    /// legs' accelerations add up in the pose: −11.3 m/s² against 5.88 in the unit test),
+    /// each leg's velocity is drawn from there towards the one of its window nearest its own
+    /// (coasting: the least acceleration of each leg, so of the pose), `own + s·(edge − own)`
+    /// for s = 7/8, 6/8, … 0, and the first pose that passes is taken. Coasting alone (s = 0
+    /// at once) was tried and dropped: the legs then run on where the candidate turns (on the
+    /// F-16 flight with `table-v`, untrimmed, the fallback went from 2 steps to 304).
     fn braked_legs(
         &self,
         geometry: &Geometry,
         candidate: &Pose,
         candidate_lengths: &[f64; 6],
+        towards_coasting: bool,
+    ) -> FeasibleStep {
+        let first = self.braked_legs_towards(geometry, candidate, candidate_lengths, 1.0);
+        if !towards_coasting || self.admits_pose(&first.pose) {
+            return first;
+        }
+        let angle_excess = self.angle_excess(&first.pose);
+        let mut least = (self.accel_ratio(&first.pose), first);
+        for k in 1..=8 {
+            let s = 1.0 - f64::from(k) / 8.0;
+            let b = self.braked_legs_towards(geometry, candidate, candidate_lengths, s);
+            if self.admits_pose(&b.pose) {
+                return b;
+            }
+            let r = self.accel_ratio(&b.pose);
+            if r < least.0 && self.angle_excess(&b.pose) <= angle_excess {
+                least = (r, b);
+            }
+        }
+        // No blend passes (the legs' windows and Table I leave no common step: the legs, the
+        // hardware's own envelope, win): of those no further past an angle range than the
+        // candidate-nearest one, the one past Table I's acceleration the least.
+        least.1
+    }
+
+    /// How far `pose` is past its Table I angle ranges, rad (the largest of the three; NaN
+    /// counts as infinite).
+    fn angle_excess(&self, pose: &Pose) -> f64 {
+        let a = [pose.psi, pose.theta, pose.phi];
+        (0..3).fold(0.0, |m: f64, k| {
+            let r = self.limits.angle_ranges[k];
+            let e = (r.neg - a[k]).max(a[k] - r.pos);
+            if e.is_nan() {
+                f64::INFINITY
+            } else {
+                m.max(e)
+            }
+        })
+    }
+
+    /// The largest translational acceleration of `pose` after the last two commanded poses,
+    /// as a fraction of Table I's on its axis (NaN counts as infinite).
+    fn accel_ratio(&self, pose: &Pose) -> f64 {
+        let lim = &self.limits;
+        let h2 = lim.legs.dt_s * lim.legs.dt_s;
+        let [p1, p2] = &self.poses;
+        let a = [
+            pose.x - 2.0 * p1.x + p2.x,
+            pose.y - 2.0 * p1.y + p2.y,
+            pose.z - 2.0 * p1.z + p2.z,
+        ];
+        (0..3).fold(0.0, |m: f64, k| {
+            let r = (a[k] / h2).abs() / lim.translational_accel_mps2[k];
+            if r.is_nan() {
+                f64::INFINITY
+            } else {
+                m.max(r)
+            }
+        })
+    }
+
+    /// [`Feasibility::braked_legs`] with each leg's velocity `s` of the way from the one of
+    /// its window nearest its own (`s = 0`) to the one nearest the candidate's (`s = 1`).
+    fn braked_legs_towards(
+        &self,
+        geometry: &Geometry,
+        candidate: &Pose,
+        candidate_lengths: &[f64; 6],
+        s: f64,
     ) -> FeasibleStep {
         let e = &self.limits.legs;
         let [l1, l2] = &self.lengths;
@@ -592,7 +676,15 @@ impl Feasibility {
             let wanted = (candidate_lengths[i] - l1[i]) / e.dt_s;
             let wanted = if wanted.is_finite() { wanted } else { v };
             let v_new = if lo <= hi {
-                wanted.clamp(lo, hi)
+                // Between the window's velocity nearest the candidate's (s = 1, exactly) and
+                // the one nearest its own (s = 0): both in the window, so is the blend.
+                let edge = wanted.clamp(lo, hi);
+                if s == 1.0 {
+                    edge
+                } else {
+                    let own = v.clamp(lo, hi);
+                    (own + s * (edge - own)).clamp(lo, hi)
+                }
             } else {
                 0.0f64.clamp(
                     v - e.accel_limit_mps2 * e.dt_s,
@@ -626,6 +718,76 @@ impl Feasibility {
                 acted: true,
                 fallback: true,
             },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::limits::envelope::DEFAULT_LENGTH_MARGIN_M;
+
+    /// The second differences of the pose `p` after `p1`, `p2`, per component.
+    fn accel(p: &Pose, p1: &Pose, p2: &Pose, h: f64) -> [f64; 6] {
+        let (p, p1, p2) = (p.to_array(), p1.to_array(), p2.to_array());
+        std::array::from_fn(|k| (p[k] - 2.0 * p1[k] + p2[k]) / (h * h))
+    }
+
+    /// The base moving at 0.5 m/s in x, the candidate a jump away. Each leg braked to its
+    /// window's edge nearest the candidate's velocity (±0.6 g each, the daemon limiter's
+    /// way) adds up in the pose past Table I's translational acceleration; in the last
+    /// pass the legs are drawn towards their own velocities until the pose passes (here
+    /// half-way), and coasting alone keeps the pose within the curvature of eq. (A1) of
+    /// coasting.
+    #[test]
+    fn braked_legs_keep_the_pose_inside_table_i_in_the_last_pass() {
+        let g = Geometry::langley_default();
+        let h = 0.002;
+        let limits = FeasibilityLimits::table_i(&g, DEFAULT_LENGTH_MARGIN_M, h);
+        let before = Pose::NEUTRAL;
+        let last = Pose {
+            x: 0.5 * h,
+            ..Pose::NEUTRAL
+        };
+        let mut f = Feasibility::new(&g, limits, last);
+        f.set_history(&g, last, before);
+        let candidate = Pose {
+            x: -0.2,
+            y: 0.15,
+            theta: 0.1,
+            ..Pose::NEUTRAL
+        };
+        let cl = lengths(&g, &candidate);
+        let ax = limits.translational_accel_mps2;
+        // The candidate-nearest braking (the gentle pass's, and the last pass's before):
+        // past Table I.
+        let edge = f.braked_legs(&g, &candidate, &cl, false);
+        assert!(edge.fallback);
+        let a = accel(&edge.pose, &last, &before, h);
+        assert!(
+            (0..3).any(|k| a[k].abs() > ax[k] * 1.5),
+            "{a:?} against {ax:?}"
+        );
+        assert!(!f.admits_pose(&edge.pose));
+        // The last pass: inside Table I, and still braking towards the candidate.
+        let held = f.braked_legs(&g, &candidate, &cl, true);
+        assert!(held.fallback);
+        assert!(f.admits_pose(&held.pose));
+        let a = accel(&held.pose, &last, &before, h);
+        for k in 0..3 {
+            assert!(a[k].abs() <= ax[k] * (1.0 + ACCEL_SLACK), "{k}: {a:?}");
+        }
+        // Half-way (s = ½): x at −5.65 of Table I's 5.88 m/s² (0.6 g).
+        assert!(
+            a[0] < -0.9 * ax[0],
+            "x braked towards the candidate: {}",
+            a[0]
+        );
+        // Coasting: the pose's acceleration within 0.1 m/s² (0.015 here).
+        let coast = f.braked_legs_towards(&g, &candidate, &cl, 0.0);
+        let a = accel(&coast.pose, &last, &before, h);
+        for k in 0..3 {
+            assert!(a[k].abs() < 0.1, "{k}: {a:?}");
         }
     }
 }
