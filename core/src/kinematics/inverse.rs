@@ -15,7 +15,7 @@
 //! solved by a hand-written column-major LU with partial pivoting on plain arrays, fully
 //! unrolled (one const-generic function per elimination step) with the row exchanges done by
 //! selects, so the matrix stays addressed by constants; once the residual is below
-//! [`CHORD_BELOW_M`] the step reuses the last factorization (a chord step) instead of
+//! `CHORD_BELOW_M` the step reuses the last factorization (a chord step) instead of
 //! building and factoring a new Jacobian, and the final pose-error check reuses it too; the
 //! Euler sines and cosines are updated by the angle-addition formulas with a short series for
 //! the (small) Newton step instead of three `sin_cos` calls per iteration. Warm-started from
@@ -24,9 +24,9 @@
 //! [`InverseTracker`] extrapolates the start from the last three solutions and carries the
 //! last Jacobian factorization into the next tick: its iterations are chord steps (six
 //! lengths and one back substitution each) as long as each shrinks the residual by at least
-//! [`CHORD_CONTRACTION`]; a chord step that does not is followed by a Newton step with a
+//! `CHORD_CONTRACTION`; a chord step that does not is followed by a Newton step with a
 //! fresh factorization, and the carried one is dropped when the guess is more than
-//! [`REUSE_RADIUS`] from where it was formed, after [`REUSE_MAX_TICKS`] ticks, on a reset
+//! `REUSE_RADIUS` from where it was formed, after `REUSE_MAX_TICKS` ticks, on a reset
 //! and after any error. The stopping rule is the same as for [`solve`] (the pose-error
 //! estimate then uses the factorization in hand, whose chord contraction has been checked).
 //!

@@ -3,7 +3,7 @@
 //! - [`predicted`]: the seed's predicted translational position limits (Appendix A), from the
 //!   longest and the shortest actuator at the current pose, used by braking.
 //! - [`standard`]: the standard (hardware) limits of Table I.
-//! - [`reach`]: the exact single-degree-of-freedom reach that Tables II–IV tabulate, and a
+//! - [`mod@reach`]: the exact single-degree-of-freedom reach that Tables II–IV tabulate, and a
 //!   reachability check; [`reach::translation_limits`], the exact (all-leg) counterpart of
 //!   the Appendix A prediction.
 

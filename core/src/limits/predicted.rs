@@ -21,7 +21,7 @@
 //!
 //! **Optimism.** The prediction watches only the two extreme legs: another leg can reach its
 //! end first, and the prediction then promises travel that does not exist. Measured on the
-//! Langley base against the exact reach ([`crate::limits::reach`]), with Table I as the
+//! Langley base against the exact reach ([`crate::limits::reach()`]), with Table I as the
 //! standard limits (`core/tests/limits_properties.rs`): over a 1500-pose sample of the
 //! workspace the prediction lies beyond the exact limit by more than 1 cm in 31 % of
 //! directions, p99 1.40 m, worst 2.37 m (documented margin 2.45 m); near neutral (poses within

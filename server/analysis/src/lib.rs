@@ -23,7 +23,7 @@
 //! | [`fit`] | least-squares fit of the fundamental |
 //! | [`limits`] | how much of each limit a run uses |
 //! | [`measure`] | one point: ramp, settle, blocks until the gain settles |
-//! | [`run`] | the 72 runs in parallel, `Args` and [`run()`](run::run) for `motiond omct` |
+//! | [`mod@run`] | the 72 runs in parallel, `Args` and [`run()`](run::run) for `motiond omct` |
 //! | [`report`] | the report, text table and JSON |
 //! | [`bode`] | Bode plots, PNG and SVG |
 

@@ -26,7 +26,7 @@ pub struct Args {
     /// built-in defaults (the default washout preset on the Langley base at 500 Hz).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Write omct.txt, omct.json and the Bode plots (bode_<test>.png/.svg) here.
+    /// Write omct.txt, omct.json and the Bode plots (`bode_<test>.png`/`.svg`) here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Print the report as JSON instead of the text table.

@@ -5,15 +5,15 @@
 //! simulated time.
 //!
 //! Order within a tick (each tick uses the fixed step `1/rate`), one method per phase:
-//! 1. [`Engine::monitor`]: the newest feedback (range, finiteness, warm-started inverse
+//! 1. `Engine::monitor`: the newest feedback (range, finiteness, warm-started inverse
 //!    transform);
-//! 2. [`Engine::check`]: fault checks against the *previous* command (what the driver is
+//! 2. `Engine::check`: fault checks against the *previous* command (what the driver is
 //!    following);
-//! 3. [`Engine::cue`]: washout of the newest host sample (held between frames), faded by the
+//! 3. `Engine::cue`: washout of the newest host sample (held between frames), faded by the
 //!    host-loss watchdog;
-//! 4. [`Engine::command`]: the supervisor's target pose → six lengths (eq. A1) → the limiter
+//! 4. `Engine::command`: the supervisor's target pose → six lengths (eq. A1) → the limiter
 //!    → the command;
-//! 5. [`Engine::feel`]: the pose of the command sent and the cue it gives the pilot.
+//! 5. `Engine::feel`: the pose of the command sent and the cue it gives the pilot.
 //!
 //! The washout is any [`Cueing`] algorithm (`Engine<C>`, static dispatch: the tick is
 //! monomorphised, nothing is boxed); [`Engine::new`] builds the one the settings select
@@ -181,7 +181,7 @@ pub struct Engine<C = Selected> {
     /// The pose of the command actually sent (after the limiter), for status and record.
     pose_sent: Pose,
     /// The six lengths of `pose_sent` when they are known without solving: the target's
-    /// (eq. A1, computed once by the cueing or by [`Engine::command`]) when the limiter
+    /// (eq. A1, computed once by the cueing or by `Engine::command`) when the limiter
     /// passed it; `None` after a limited command, whose pose is solved back.
     lengths_sent: Option<[f64; 6]>,
     input: Option<AircraftState>,

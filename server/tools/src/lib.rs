@@ -4,7 +4,7 @@
 //! - [`replay`]: `motiond replay`, the daemon's engine over a recorded flight;
 //! - [`plot`]: the figures of `motiond plot` and the demo (PNG and SVG);
 //! - [`demo`]: the sample flight flown without hardware (in-process or through the daemon);
-//! - [`bench`]: the loop-timing benchmark and the allocation check.
+//! - [`mod@bench`]: the loop-timing benchmark and the allocation check.
 
 pub mod bench;
 pub mod demo;

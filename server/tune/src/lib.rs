@@ -71,7 +71,7 @@ pub struct Args {
     #[arg(long = "holdout", value_name = "CSV")]
     pub holdouts: Vec<PathBuf>,
     /// Starting parameters: a preset (`table-v`, `default` = `motiond-2`, `motiond-1`) or a parameter file
-    /// (`replay --params` format). Default: the --config file's [washout], else `default`.
+    /// (`replay --params` format). Default: the --config file's `[washout]`, else `default`.
     #[arg(long, value_name = "PRESET|FILE")]
     pub from: Option<String>,
     /// Objective evaluations (each replays every training flight).
@@ -84,7 +84,7 @@ pub struct Args {
     #[arg(long)]
     pub jobs: Option<usize>,
     /// motiond configuration: base geometry, centroid offsets, pipeline rate, output-limiter
-    /// settings (and the starting [washout] unless --from).
+    /// settings (and the starting `[washout]` unless --from).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Where to write the tuned parameters (TOML; written only on success or Ctrl-C).

@@ -93,7 +93,7 @@ impl FeedbackGuard {
         }
     }
 
-    /// Log a refusal, at most once per [`LOG_EVERY`] (with the count since the last line).
+    /// Log a refusal, at most once per `LOG_EVERY` (with the count since the last line).
     pub fn log(
         &mut self,
         why: Refusal,

@@ -1,5 +1,5 @@
 //! Host UDP listeners: one tokio task per `[[host]]` table, each around its
-//! [`HostAdapter`](super::HostAdapter) and with its optional allow-list of source addresses.
+//! [`HostAdapter`] and with its optional allow-list of source addresses.
 //!
 //! A datagram is refused (and counted by kind) when its source is not allowed, when it does
 //! not decode, or when its sequence number says it is a duplicate or late (reordered) —

@@ -41,7 +41,7 @@ pub fn utc_stamp(t: SystemTime) -> String {
 }
 
 /// Create the new recording (never over an existing file), then delete the oldest others
-/// (see [`prune`]). The new file and its path.
+/// (see `prune`). The new file and its path.
 pub fn create(
     base: &Path,
     keep: u32,

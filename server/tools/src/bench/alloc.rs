@@ -1,7 +1,7 @@
-//! The allocation check: the real pipeline thread ([`Pipeline::spawn`], the daemon's own
+//! The allocation check: the real pipeline thread (`Pipeline::spawn`, the daemon's own
 //! loop) with the default configuration, fed in-process with the sample flight and with
 //! feedback that echoes the commands, engaged; over `ticks` steady-state ticks the counting
-//! allocator ([`crate::alloc_count`]) must see no allocation, reallocation or free on the
+//! allocator (`alloc_count`) must see no allocation, reallocation or free on the
 //! pipeline thread.
 //!
 //! How the pipeline thread is opted in without touching the daemon's code: the command sink

@@ -13,7 +13,7 @@
 //! Numbers are written in fixed point with 9 decimals (1 nm, 1 nrad, 1 nm/s²), trailing
 //! zeros trimmed (`0.3888132`, `-9.788368`, `0`), rounded exactly as `format!("{v:.9}")`;
 //! magnitudes ≥ 9·10⁹ (never produced by the pipeline) fall back to the shortest round-trip
-//! form ([`number`]). Integer arithmetic only, so two runs give identical bytes.
+//! form (`number`). Integer arithmetic only, so two runs give identical bytes.
 //!
 //! A row is first captured as a [`RecordRow`] (plain numbers, `Copy`), so that the pipeline
 //! can run on one thread and the formatting on another (`motiond replay`). The writer
