@@ -183,6 +183,8 @@ fn the_bundled_flight_with_table_v_violates_no_limit() {
             "wrong_sign_fraction",
             "max_error",
             "max_error_t_s",
+            "sustained_error",
+            "sustained_error_t_s",
             "range_excess",
             "input_std",
             "felt_std",

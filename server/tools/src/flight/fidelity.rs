@@ -19,7 +19,11 @@
 //!
 //! On every channel: `rms_error` (RMS of felt − aircraft), `max_error` (the felt − aircraft
 //! error of largest magnitude, signed, and when), `range_excess` (how far the felt cue leaves
-//! the aircraft's range on that axis), and `wrong_sign_fraction`: the fraction of steps at
+//! the aircraft's range on that axis), `sustained_error` (the mean of felt − aircraft over
+//! the [`SUSTAINED_WINDOW_S`] = 5 s window where its magnitude is largest, signed, and when
+//! that window ends: a cab left tilted, felt as a steady lean or push that correlation,
+//! which removes the means, and the false cue's standard deviation do not see), and
+//! `wrong_sign_fraction`: the fraction of steps at
 //! which the felt cue is beyond the perception threshold *opposite* to the aircraft's,
 //! `(f − ref)·sign(a − ref) < −threshold` with `ref` = −g for f_z (the variation about 1 g)
 //! and 0 otherwise. Perception thresholds ([`PERCEPTION_THRESHOLDS`], cueing-notes.md):
@@ -78,6 +82,9 @@ pub const LIMITER_VELOCITY_MPS: f64 = 0.61;
 pub const LIMITER_ACCEL_MPS2: f64 = 0.6 * G;
 /// A one-step change of the felt specific force above this is a jolt, m/s².
 pub const JOLT_MPS2: f64 = 0.5;
+/// The window of the sustained error, s: longer than the 3 s pulses of the perception
+/// thresholds, so what it finds is felt as a lean or a push, not a transient.
+pub const SUSTAINED_WINDOW_S: f64 = 5.0;
 /// Relative slack on the Table I velocity and acceleration checks (rounding of the
 /// differenced pose; the feasibility stage holds them to 1e-9 relative).
 const LIMIT_SLACK: f64 = 1e-6;
@@ -151,6 +158,11 @@ pub struct ChannelStats {
     pub max_error: f64,
     /// When it happened, s from the first step.
     pub max_error_t_s: f64,
+    /// The mean of felt − aircraft over the [`SUSTAINED_WINDOW_S`] window where its magnitude
+    /// is largest (signed; over the whole run if shorter).
+    pub sustained_error: f64,
+    /// When that window ends, s from the first step.
+    pub sustained_error_t_s: f64,
     /// How far the felt cue leaves the aircraft's range `[input_min, input_max]` (≥ 0).
     pub range_excess: f64,
     pub input_std: f64,
@@ -751,6 +763,10 @@ pub fn channel_stats(
     let (mut max_error, mut max_error_i) = (0.0f64, 0usize);
     let mut wrong = 0usize;
     let mut peak = 0.0f64;
+    // The sustained error: a running sum of felt − aircraft over the last `window` steps
+    // (each term recomputed from the series as it leaves; no buffer).
+    let window = ((SUSTAINED_WINDOW_S * rate_hz).round() as usize).clamp(1, n.max(1));
+    let (mut run, mut sustained, mut sustained_i) = (0.0f64, 0.0f64, 0usize);
     for i in 0..n {
         let (da, df) = (a[i] - ma, f[i] - mf);
         saa += da * da;
@@ -758,6 +774,14 @@ pub fn channel_stats(
         saf += da * df;
         let e = f[i] - a[i];
         see += e * e;
+        run += e;
+        if i >= window {
+            run -= f[i - window] - a[i - window];
+        }
+        if i + 1 >= window && (run / window as f64).abs() > sustained.abs() {
+            sustained = run / window as f64;
+            sustained_i = i;
+        }
         if e.abs() > max_error.abs() {
             max_error = e;
             max_error_i = i;
@@ -798,6 +822,8 @@ pub fn channel_stats(
         wrong_sign_fraction: wrong as f64 / nf,
         max_error,
         max_error_t_s: max_error_i as f64 / rate_hz,
+        sustained_error: sustained,
+        sustained_error_t_s: sustained_i as f64 / rate_hz,
         range_excess: (felt_max - input_max).max(input_min - felt_min).max(0.0),
         input_std,
         felt_std,
@@ -833,7 +859,7 @@ pub fn write_channel_table(
 ) -> std::io::Result<()> {
     writeln!(
         out,
-        "{prefix}{:<8}{:>8}{:>7}{:>7}{:>8}{:>9}{:>10}{:>8}{:>9}{:>10}{:>10}",
+        "{prefix}{:<8}{:>8}{:>7}{:>7}{:>8}{:>9}{:>10}{:>8}{:>9}{:>10}{:>10}{:>10}",
         "channel",
         "content",
         "corr",
@@ -843,6 +869,7 @@ pub fn write_channel_table(
         "rms_err",
         "wrong%",
         "max_err",
+        "sust_err",
         "false_std",
         "false_pk"
     )?;
@@ -854,7 +881,7 @@ pub fn write_channel_table(
         let fc = c.false_cue;
         writeln!(
             out,
-            "{prefix}{:<8}{:>8}{}{}{}{}{:>10.4}{:>8.2}{:>9.3}{}{}",
+            "{prefix}{:<8}{:>8}{}{}{}{}{:>10.4}{:>8.2}{:>9.3}{:>10.3}{}{}",
             name,
             if c.content { "yes" } else { "no" },
             opt(c.correlation, 7, 3),
@@ -864,6 +891,7 @@ pub fn write_channel_table(
             c.rms_error * sc,
             c.wrong_sign_fraction * 100.0,
             c.max_error * sc,
+            c.sustained_error * sc,
             opt(fc.map(|f| f.felt_std * sc), 10, 4),
             opt(fc.map(|f| f.felt_peak * sc), 10, 4),
         )?;
@@ -878,7 +906,7 @@ pub fn write_table(out: &mut impl std::io::Write, s: &Summary) -> std::io::Resul
         out,
         "fidelity (aircraft at the centroid vs felt cue; f in m/s², rates in °/s; content: \
          aircraft std > {} m/s² / {:.2}°/s; wrong%: felt beyond the perception threshold \
-         opposite to the aircraft):",
+         opposite to the aircraft; sust_err: felt − aircraft, the largest mean over 5 s):",
         th.content_std[0],
         th.content_std[3].to_degrees()
     )?;
@@ -1026,6 +1054,42 @@ mod tests {
         (0..n)
             .map(|k| offset + amp * (k as f64 / 500.0 * w).sin())
             .collect()
+    }
+
+    /// A cab left tilted: the felt cue follows the aircraft's sine exactly but for 8 s of a
+    /// −2 m/s² offset (a lean) and one 10 m/s² step. Correlation stays near 1 and the spike
+    /// is the largest error; the sustained error finds the lean, its size and when it ends.
+    #[test]
+    fn the_sustained_error_finds_a_lean_that_correlation_does_not() {
+        let th = Thresholds::default();
+        let a = sine(20_000, 1.0, 0.0);
+        let mut f = a.clone();
+        for v in &mut f[6_000..10_000] {
+            *v -= 2.0;
+        }
+        f[15_000] += 10.0;
+        let s = channel_stats(1, &a, &f, 500.0, &th, false);
+        assert!((s.max_error - 10.0).abs() < 1e-12, "{}", s.max_error);
+        assert!(
+            (s.sustained_error + 2.0).abs() < 1e-9,
+            "{}",
+            s.sustained_error
+        );
+        // The first window wholly inside the lean (from t = 12 s) ends 5 s later, at its
+        // last step (t = 16.998 s).
+        assert!(
+            (s.sustained_error_t_s - 16.998).abs() < 1e-9,
+            "{}",
+            s.sustained_error_t_s
+        );
+        // Without the lean, the spike alone: 10 m/s² over a 5 s window is 0.004.
+        let mut g = a.clone();
+        g[15_000] += 10.0;
+        let s = channel_stats(1, &a, &g, 500.0, &th, false);
+        assert!((s.sustained_error - 10.0 / 2_500.0).abs() < 1e-9);
+        // Shorter than the window: the mean over the whole run.
+        let s = channel_stats(1, &[0.0; 100], &[0.5; 100], 500.0, &th, false);
+        assert!((s.sustained_error - 0.5).abs() < 1e-12);
     }
 
     #[test]
