@@ -53,6 +53,8 @@ use space::Param;
         "d = 1 (false_cue);\n",
         "set them with --weight, e.g. --weight fy=2,gain=3.\n",
         "Off by default: --weight range=e adds e·(mean range excess past 1 m/s², 3°/s);\n",
+        "--weight sustained=e_s adds e_s·(mean over flights × fx, fy of the largest 5 s\n",
+        "mean of felt − aircraft past 0.5 m/s², over 0.5 m/s²: a cab left tilted);\n",
         "--weight omct=e_o adds e_o·P, P the mean shortfall of a short OMCT of each\n",
         "candidate (direct pitch-rate and roll-rate tests at 1.585, 2.512, 3.981, 6.310,\n",
         "10 rad/s; per point max(0, 0.4 − G)/0.4 + max(0, |φ| − 60°)/120°, G and φ the\n",
@@ -97,7 +99,7 @@ pub struct Args {
     #[arg(long)]
     pub list: bool,
     /// Objective weights, NAME=VALUE: a channel (fx fy fz p q r), nrms, gain, gain_target,
-    /// goal, false_cue, range, omct. Repeat or separate with commas.
+    /// goal, false_cue, range, sustained, omct. Repeat or separate with commas.
     #[arg(long = "weight", value_name = "NAME=VALUE")]
     pub weights: Vec<String>,
     /// Tune only these parameters (a name from --list, or a group such as `low_pass_x`);

@@ -21,6 +21,12 @@
 //!   over every flight and channel (`n` pairs), `x_fc` how far the felt cue leaves the
 //!   aircraft's range on that axis (`range_excess` of the fidelity summary: a one-step spike
 //!   of the feasibility stage counts), `x*_c` the allowance of issue 12 (1 m/s², 3°/s);
+//! - the sustained term (off by default, `e_s = 0`): `+ e_s · Σ_{f, c∈{f_x, f_y}} max(0,
+//!   |S_fc| − S*)/S* / n_s`, over every flight and the two horizontal specific forces (`n_s`
+//!   pairs), `S_fc` the sustained error of the fidelity summary (the largest 5 s mean of
+//!   felt − aircraft: a cab left tilted is felt as a steady lean or push, which correlation
+//!   and the false cue's standard deviation do not see), `S*` = [`SUSTAINED_ALLOWANCE`]
+//!   (0.5 m/s², the side force of a 3° lean);
 //! - the OMCT term (off by default, `e_o = 0`): `+ e_o · P`, `P` the mean shortfall of a short
 //!   Objective Motion Cueing Test of the candidate ([`crate::omct`]): the direct pitch-rate
 //!   and roll-rate tests at 1.585, 2.512, 3.981, 6.310 and 10 rad/s, each point counting
@@ -29,7 +35,7 @@
 //!   never sees a notch in the rotational response there; this term does. Added by
 //!   [`with_omct`], only to an accepted candidate;
 //! - defaults `w_c = 1`, `a = 0.5`, `b = 2`, `g₀ = 0.5`, `h = 2`, `d = 1`, `e = 0`,
-//!   `e_o = 0`.
+//!   `e_s = 0`, `e_o = 0`.
 //!
 //! A candidate is **rejected** (a hard constraint, not a penalty) when any replay has a step
 //! past a limit: stroke, Table I velocity, acceleration and angles, the daemon's output
@@ -65,6 +71,10 @@ pub const RANGE_ALLOWANCE: [f64; 6] = [
     3.0 * std::f64::consts::PI / 180.0,
 ];
 
+/// The sustained-error allowance `S*` of the sustained term, m/s² (the side force of a 3°
+/// lean, g·sin 3° ≈ 0.51).
+pub const SUSTAINED_ALLOWANCE: f64 = 0.5;
+
 /// Per-flight correlation goals `ρ*_c` (issue 12), [`CHANNELS`] order.
 pub const CORRELATION_GOALS: [f64; 6] = [0.75, 0.5, 0.3, 0.75, 0.75, 0.75];
 
@@ -76,7 +86,8 @@ and without (N); ρ correlation, nrms = RMS(felt − aircraft)/σ(aircraft), G l
 of felt on aircraft, ρ* the correlation goal (fx 0.75, fy 0.5, fz 0.3, p q r 0.75), σ_ref \
 0.3 m/s² and 1°/s; with `--weight range=e` also + e·mean over flights × channels of \
 max(0, x − x*)/x*, x how far the felt cue leaves the aircraft's range, x* 1 m/s² and 3°/s; \
-with `--weight omct=e_o` also + e_o·P, P the mean over a short OMCT's direct pitch-rate and \
+with `--weight sustained=e_s` also + e_s·mean over flights × (fx, fy) of max(0, |S| − S*)/S*, \
+S the largest 5 s mean of felt − aircraft, S* 0.5 m/s²; with `--weight omct=e_o` also + e_o·P, P the mean over a short OMCT's direct pitch-rate and \
 roll-rate tests at 1.585, 2.512, 3.981, 6.310, 10 rad/s of max(0, G₀ − G)/G₀ + \
 max(0, |φ| − φ₀)/(180° − φ₀), G₀ 0.4, φ₀ 60°; a candidate past any limit on any flight is \
 rejected";
@@ -98,6 +109,8 @@ pub struct Weights {
     pub false_cue: f64,
     /// `e` (0: off).
     pub range: f64,
+    /// `e_s`, the sustained term's weight (0: off).
+    pub sustained: f64,
     /// `e_o`, the OMCT term's weight (0: off, and no OMCT is run).
     pub omct: f64,
 }
@@ -112,6 +125,7 @@ impl Default for Weights {
             goal: 2.0,
             false_cue: 1.0,
             range: 0.0,
+            sustained: 0.0,
             omct: 0.0,
         }
     }
@@ -119,8 +133,8 @@ impl Default for Weights {
 
 impl Weights {
     /// Apply `NAME=VALUE` settings: a channel name (`fx … r`) sets `w_c`; `nrms`, `gain`,
-    /// `gain_target`, `goal`, `false_cue`, `range`, `omct` set `a`, `b`, `g₀`, `h`, `d`, `e`,
-    /// `e_o`. An error names the bad setting.
+    /// `gain_target`, `goal`, `false_cue`, `range`, `sustained`, `omct` set `a`, `b`, `g₀`,
+    /// `h`, `d`, `e`, `e_s`, `e_o`. An error names the bad setting.
     pub fn apply(&mut self, settings: &[String]) -> Result<(), String> {
         for s in settings.iter().flat_map(|s| s.split(',')) {
             let s = s.trim();
@@ -144,13 +158,14 @@ impl Weights {
                 "goal" => self.goal = value,
                 "false_cue" => self.false_cue = value,
                 "range" => self.range = value,
+                "sustained" => self.sustained = value,
                 "omct" => self.omct = value,
                 _ => match CHANNELS.iter().position(|c| *c == name) {
                     Some(k) => self.channel[k] = value,
                     None => {
                         return Err(format!(
                             "`{name}`: unknown weight (channels {}; nrms, gain, gain_target, \
-                             goal, false_cue, range, omct)",
+                             goal, false_cue, range, sustained, omct)",
                             CHANNELS.join(", ")
                         ))
                     }
@@ -175,6 +190,7 @@ pub fn objective(summaries: &[Summary], w: &Weights) -> f64 {
     }
     let (mut content, mut content_w, mut none, mut none_w) = (0.0, 0.0, 0.0, 0.0);
     let (mut excess, mut pairs) = (0.0, 0usize);
+    let (mut sustained, mut sustained_pairs) = (0.0, 0usize);
     for s in summaries {
         for (k, name) in CHANNELS.iter().enumerate() {
             let Some(c) = s.channels.get(name) else {
@@ -182,6 +198,11 @@ pub fn objective(summaries: &[Summary], w: &Weights) -> f64 {
             };
             excess += (c.range_excess - RANGE_ALLOWANCE[k]).max(0.0) / RANGE_ALLOWANCE[k];
             pairs += 1;
+            if k < 2 {
+                sustained +=
+                    (c.sustained_error.abs() - SUSTAINED_ALLOWANCE).max(0.0) / SUSTAINED_ALLOWANCE;
+                sustained_pairs += 1;
+            }
             let wc = w.channel[k];
             if c.content {
                 let rho = c.correlation.unwrap_or(0.0);
@@ -213,6 +234,12 @@ pub fn objective(summaries: &[Summary], w: &Weights) -> f64 {
     // Added only when weighted, so that `e = 0` leaves the objective bit for bit as before.
     let j = if w.range > 0.0 && pairs > 0 {
         j + w.range * excess / pairs as f64
+    } else {
+        j
+    };
+    // Likewise `e_s = 0`.
+    let j = if w.sustained > 0.0 && sustained_pairs > 0 {
+        j + w.sustained * sustained / sustained_pairs as f64
     } else {
         j
     };
@@ -286,6 +313,38 @@ mod tests {
         s.channels.get_mut("fy").unwrap().range_excess = 0.9;
         s.channels.get_mut("r").unwrap().range_excess = 2.0f64.to_radians();
         assert_eq!(objective(std::slice::from_ref(&s), &on), j0);
+    }
+
+    #[test]
+    fn the_sustained_term_adds_the_horizontal_leans_past_the_allowance_and_is_off_at_zero() {
+        let mut s = bundled_summary();
+        for c in s.channels.values_mut() {
+            c.sustained_error = 0.0;
+        }
+        let off = Weights::default();
+        let on = Weights {
+            sustained: 3.0,
+            ..Weights::default()
+        };
+        let j0 = objective(std::slice::from_ref(&s), &off);
+        assert!(j0 < REJECTED, "{j0}");
+        assert_eq!(
+            objective(std::slice::from_ref(&s), &on),
+            j0,
+            "no lean, no term"
+        );
+        // f_y −1.5 m/s² held for 5 s (1 past the allowance: 2 allowances), f_x 0.4 (inside):
+        // the mean over the two channels is 1, times e_s = 3. f_z and the rates never count.
+        s.channels.get_mut("fy").unwrap().sustained_error = -1.5;
+        s.channels.get_mut("fx").unwrap().sustained_error = 0.4;
+        s.channels.get_mut("fz").unwrap().sustained_error = 30.0;
+        s.channels.get_mut("p").unwrap().sustained_error = 1.0;
+        let j1 = objective(std::slice::from_ref(&s), &on);
+        assert!((j1 - j0 - 3.0).abs() < 1e-12, "{j1} vs {j0}");
+        assert_eq!(
+            objective(std::slice::from_ref(&s), &off).to_bits(),
+            j0.to_bits()
+        );
     }
 
     #[test]

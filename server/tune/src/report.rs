@@ -219,7 +219,7 @@ pub fn toml_document(p: &Problem, t: &Tuned, args: &Args) -> Result<String, toml
     let _ = writeln!(
         s,
         "# weights: channels fx fy fz p q r = {:?}; a (nrms) {}, b (gain) {}, g0 {}, h (goal) {}, \
-         d (false cue) {}, e (range) {}{}",
+         d (false cue) {}, e (range) {}{}{}",
         w.channel,
         w.nrms,
         w.gain,
@@ -227,6 +227,11 @@ pub fn toml_document(p: &Problem, t: &Tuned, args: &Args) -> Result<String, toml
         w.goal,
         w.false_cue,
         w.range,
+        if w.sustained > 0.0 {
+            format!(", e_s (sustained) {}", w.sustained)
+        } else {
+            String::new()
+        },
         if w.omct > 0.0 {
             format!(", e_o (omct) {}", w.omct)
         } else {
