@@ -270,6 +270,7 @@ mod tests {
     use super::*;
     use crate::evaluate::{Base, Evaluator, Flight};
     use motiond_core::washout::WashoutParams;
+    use motiond_tools::flight::fidelity::ChannelStats;
 
     fn bundled_summary() -> Summary {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -280,71 +281,64 @@ mod tests {
         e.run(&WashoutParams::table_v(), &flight, false).unwrap()
     }
 
+    /// The bundled flight's summary with `clear` applied to every channel, and its objective
+    /// with the default weights (an accepted candidate's).
+    fn cleared(clear: impl Fn(&mut ChannelStats)) -> (Summary, f64) {
+        let mut s = bundled_summary();
+        s.channels.values_mut().for_each(clear);
+        let j0 = j(&s, &Weights::default());
+        assert!(j0 < REJECTED, "{j0}");
+        (s, j0)
+    }
+
+    fn j(s: &Summary, w: &Weights) -> f64 {
+        objective(std::slice::from_ref(s), w)
+    }
+
     #[test]
     fn the_range_term_adds_its_mean_excess_past_the_allowance_and_is_off_at_zero() {
-        let mut s = bundled_summary();
-        for c in s.channels.values_mut() {
-            c.range_excess = 0.0;
-        }
-        let off = Weights::default();
-        let on = Weights {
-            range: 2.0,
-            ..Weights::default()
-        };
-        let j0 = objective(std::slice::from_ref(&s), &off);
-        assert!(j0 < REJECTED, "{j0}");
-        assert_eq!(
-            objective(std::slice::from_ref(&s), &on),
-            j0,
-            "no excess, no term"
+        let (mut s, j0) = cleared(|c| c.range_excess = 0.0);
+        let (off, on) = (
+            Weights::default(),
+            Weights {
+                range: 2.0,
+                ..Weights::default()
+            },
         );
+        assert_eq!(j(&s, &on), j0, "no excess, no term");
         // f_y 3 m/s² past the range (2 past the allowance), r 6°/s (3°/s past it): the mean
         // over the 6 channels of (2/1 + 3/3) = 0.5, times e = 2.
         s.channels.get_mut("fy").unwrap().range_excess = 3.0;
         s.channels.get_mut("r").unwrap().range_excess = 6.0f64.to_radians();
-        let j1 = objective(std::slice::from_ref(&s), &on);
+        let j1 = j(&s, &on);
         assert!((j1 - j0 - 2.0 * 0.5).abs() < 1e-12, "{j1} vs {j0}");
-        assert_eq!(
-            objective(std::slice::from_ref(&s), &off),
-            j0,
-            "e = 0 ignores it"
-        );
+        assert_eq!(j(&s, &off), j0, "e = 0 ignores it");
         // An excess inside the allowance costs nothing.
         s.channels.get_mut("fy").unwrap().range_excess = 0.9;
         s.channels.get_mut("r").unwrap().range_excess = 2.0f64.to_radians();
-        assert_eq!(objective(std::slice::from_ref(&s), &on), j0);
+        assert_eq!(j(&s, &on), j0);
     }
 
     #[test]
     fn the_sustained_term_adds_the_horizontal_leans_past_the_allowance_and_is_off_at_zero() {
-        let mut s = bundled_summary();
-        for c in s.channels.values_mut() {
-            c.sustained_error = 0.0;
-        }
-        let off = Weights::default();
-        let on = Weights {
-            sustained: 3.0,
-            ..Weights::default()
-        };
-        let j0 = objective(std::slice::from_ref(&s), &off);
-        assert!(j0 < REJECTED, "{j0}");
-        assert_eq!(
-            objective(std::slice::from_ref(&s), &on),
-            j0,
-            "no lean, no term"
+        let (mut s, j0) = cleared(|c| c.sustained_error = 0.0);
+        let (off, on) = (
+            Weights::default(),
+            Weights {
+                sustained: 3.0,
+                ..Weights::default()
+            },
         );
+        assert_eq!(j(&s, &on), j0, "no lean, no term");
         // f_y −1.5 m/s² held for 5 s (1 past the allowance: 2 allowances), f_x 0.4 (inside):
         // the mean over the two channels is 1, times e_s = 3. f_z and the rates never count.
         s.channels.get_mut("fy").unwrap().sustained_error = -1.5;
         s.channels.get_mut("fx").unwrap().sustained_error = 0.4;
         s.channels.get_mut("fz").unwrap().sustained_error = 30.0;
         s.channels.get_mut("p").unwrap().sustained_error = 1.0;
-        let j1 = objective(std::slice::from_ref(&s), &on);
+        let j1 = j(&s, &on);
         assert!((j1 - j0 - 3.0).abs() < 1e-12, "{j1} vs {j0}");
-        assert_eq!(
-            objective(std::slice::from_ref(&s), &off).to_bits(),
-            j0.to_bits()
-        );
+        assert_eq!(j(&s, &off).to_bits(), j0.to_bits());
     }
 
     #[test]
