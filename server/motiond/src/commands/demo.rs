@@ -288,7 +288,7 @@ fn print_fidelity_and_excursions(report: &Report) {
     let l = c.limits();
     println!("cue fidelity while engaged (aircraft at the centroid vs felt in the cab):");
     println!(
-        "  channel  correlation   gain  aircraft rms   error rms   false cue std / peak (no content)"
+        "  channel  correlation   gain  aircraft rms   error rms   5 s error   false cue std / peak (no content)"
     );
     for f in summary::fidelity(&report.table) {
         let opt = |v: Option<f64>| v.map_or("     -".to_string(), |x| format!("{x:>6.3}"));
@@ -302,13 +302,15 @@ fn print_fidelity_and_excursions(report: &Report) {
             )
         });
         println!(
-            "  {:<7}  {:>11}  {}  {:>8.4} {:<5} {:>8.4} {}{false_cue}",
+            "  {:<7}  {:>11}  {}  {:>8.4} {:<5} {:>8.4} {:<5} {:>+7.3} {:<5}{false_cue}",
             f.name,
             opt(f.stats.correlation),
             opt(f.stats.gain),
             f.aircraft_rms,
             f.unit,
             f.error_rms,
+            f.unit,
+            f.stats.sustained_error * f.scale,
             f.unit
         );
     }
