@@ -56,7 +56,10 @@ if [[ ! -x "$motiond" ]]; then
     cargo build --release -p motiond
 fi
 for flight in data/jsbsim-*.csv data/validation/*.csv; do
-    line="$("$motiond" replay --input "$flight" --output /dev/null --summary | grep '^violations:')"
+    line="$("$motiond" replay --input "$flight" --output /dev/null --summary | grep '^violations:')" || {
+        echo "$flight: the replay with today's build failed or printed no violations line" >&2
+        exit 1
+    }
     if [[ "$line" != "violations: predicted limits 0, length range 0, acceleration 0, velocity 0, angle range 0, output limiter 0, feasibility fallback 0, tilt rate 0" ]]; then
         echo "$flight with today's build: $line" >&2
         exit 1
