@@ -34,7 +34,10 @@ if [[ "${1:-}" == "--validation" ]]; then
     set_name=validation
     data="$root/data/validation"
     names=(jsbsim-737-rejected-takeoff jsbsim-c172-takeoff-crosswind jsbsim-737-go-around
-           jsbsim-737-turns-turbulence jsbsim-c172-stall)
+           jsbsim-737-turns-turbulence jsbsim-c172-stall
+           jsbsim-737-steep-turns jsbsim-c182-turns jsbsim-c172-severe-turbulence
+           jsbsim-f16-turns jsbsim-t38-turns jsbsim-747-turns jsbsim-dhc6-doublets
+           jsbsim-global5000-approach-doublets)
 fi
 
 if [[ "${1:-}" == "--check" ]]; then

@@ -89,11 +89,15 @@ class Pid:
 # from a private copy of their directories with every such <input port=...> element removed.
 _INPUT_SOCKET = re.compile(r"<input\s[^>]*\bport\s*=[^>]*?(/>|>.*?</input\s*>)", re.DOTALL)
 _COMMENT = re.compile(r"<!--.*?-->", re.DOTALL)
+# A model's own data logging (`<output name="global5000.csv" ...>` at the top level; the FCS
+# components' `<output>property</output>` carry no attributes and are kept): it would write a
+# file into the working directory.
+_OUTPUT_FILE = re.compile(r"<output\s[^>]*\bname\s*=[^>]*?(/>|>.*?</output\s*>)", re.DOTALL)
 _aircraft_dir = None
 
 
 def aircraft_path(model):
-    """A private aircraft directory holding `model` without network inputs."""
+    """A private aircraft directory holding `model` without network inputs or log files."""
     global _aircraft_dir
     if _aircraft_dir is None:
         _aircraft_dir = tempfile.mkdtemp(prefix="motiond-flights-")
@@ -105,7 +109,7 @@ def aircraft_path(model):
         xml = os.path.join(dst, model + ".xml")
         with open(xml) as f:
             text = f.read()
-        text = _INPUT_SOCKET.sub("", text)
+        text = _OUTPUT_FILE.sub("", _INPUT_SOCKET.sub("", text))
         if re.search(r"\bport\s*=", _COMMENT.sub("", text)):
             raise RuntimeError(f"{model}: a network port is left in {xml}")
         with open(xml, "w") as f:
@@ -1092,6 +1096,123 @@ STALL_STICK = 0.15  # the stick brought this much of its travel further back in 
 STALL_RELEASE = 0.3  # and moved forward by this much to break it
 
 
+# --------------------------------------------------------------------------------------------
+# V7-V14. More aircraft and manoeuvres (added when the default was found leaning in turns it
+# had never seen): steep coordinated turns, severe turbulence, doublets on other types
+# --------------------------------------------------------------------------------------------
+
+
+def steep_turns_737():
+    """737 at 280 kt: 50 deg banks each way, 40 s and 30 s, rolled in at 8 deg/s (1.55 g)."""
+    fl = Flight("737")
+    air_start(fl, 10000.0, 280.0, 0.0)
+    ap = Autopilot(fl, 2, throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    plan = [(5, "straight", 0), (45, "turn-right", 50), (55, "straight", 0),
+            (85, "turn-left", -50), (95, "straight", 0)]
+    return fly_turns(fl, ap, plan, roll_in_dps=8, hdot_max_fps=20, vc_kts=280.0)
+
+
+def turns_c182():
+    """C182 at 110 kt in light turbulence: 45 deg banks rolled in at 15 deg/s, then 20 deg."""
+    fl = Flight("c182")
+    air_start(fl, 5000.0, 110.0, 90.0)
+    turbulence(fl, 5, 2, 15.0)
+    ap = Autopilot(fl, 1, kq=2.0, kqi=2.0, k_phi=1.0, k_p=0.5, k_gamma=(1.0, 0.2),
+                   throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    plan = [(8, "straight", 0), (30, "turn-left", -45), (40, "straight", 0),
+            (62, "turn-right", 45), (70, "straight", 0), (78, "turn-left", -20),
+            (90, "straight", 0)]
+    return fly_turns(fl, ap, plan, roll_in_dps=15, hdot_max_fps=10, vc_kts=110.0)
+
+
+def severe_turbulence_c172():
+    """C172 at 90 kt in severe turbulence (MIL-F-8785C, 45 kt at 20 ft), one 20 deg turn."""
+    fl = Flight("c172p")
+    air_start(fl, 2000.0, 90.0, 270.0)
+    turbulence(fl, 99, 4, 45.0)
+    ap = Autopilot(fl, 1, kq=2.0, kqi=2.0, k_phi=1.0, k_p=0.5, k_gamma=(1.2, 0.25),
+                   throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    plan = [(40, "straight", 0), (60, "turn-left", -20), (90, "straight", 0)]
+    return fly_turns(fl, ap, plan, roll_in_dps=10, hdot_max_fps=8, vc_kts=90.0)
+
+
+def turns_f16():
+    """F-16 at 350 kt: 75 deg banks rolled in at 60 deg/s (about 4 g), then 30 deg."""
+    fl = Flight("f16")
+    air_start(fl, 12000.0, 350.0, 90.0)
+    ap = Autopilot(fl, 1, k_phi=2.0, k_p=0.3, k_beta=3.0, beta_max=1.0,
+                   throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    plan = [(5, "straight", 0), (25, "turn-right", 75), (30, "straight", 0),
+            (50, "turn-left", -75), (55, "straight", 0), (60, "turn-right", 30),
+            (70, "straight", 0)]
+    return fly_turns(fl, ap, plan, roll_in_dps=60, hdot_max_fps=60, vc_kts=350.0)
+
+
+def turns_t38():
+    """T-38 at 350 kt: 60 deg banks rolled in at 40 deg/s."""
+    fl = Flight("T38")
+    air_start(fl, 15000.0, 350.0, 45.0)
+    ap = Autopilot(fl, 2, k_phi=2.0, k_p=0.3, k_beta=3.0, beta_max=1.0,
+                   throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    plan = [(5, "straight", 0), (25, "turn-left", -60), (30, "straight", 0),
+            (50, "turn-right", 60), (60, "straight", 0)]
+    return fly_turns(fl, ap, plan, roll_in_dps=40, hdot_max_fps=40, vc_kts=350.0)
+
+
+def turns_747():
+    """747 at 280 kt in light turbulence: 25 deg banks rolled in at 3 deg/s, 40 s each."""
+    fl = Flight("B747")
+    air_start(fl, 12000.0, 280.0, 120.0)
+    turbulence(fl, 8, 2, 20.0)
+    ap = Autopilot(fl, 4, throttle0=fl["fcs/throttle-cmd-norm[0]"])
+    plan = [(10, "straight", 0), (50, "turn-left", -25), (60, "straight", 0),
+            (100, "turn-right", 25), (110, "straight", 0)]
+    return fly_turns(fl, ap, plan, roll_in_dps=3, hdot_max_fps=15, vc_kts=280.0)
+
+
+def fly_doublets(fl, doublets, width_s, t_end):
+    """Hands off at the trim, each doublet `(start s, channel, amplitude)` held `width_s` one
+    way and `width_s` the other; recording from the start."""
+    trims = {c: fl[f"fcs/{c}-cmd-norm"] for c in ("elevator", "aileron", "rudder")}
+    fl.start_recording()
+    while fl.t < t_end:
+        t = fl.t
+        fl.phase = "trim"
+        for ch in trims:
+            u = trims[ch]
+            for (t0, c, amp) in doublets:
+                if c == ch and t0 <= t < t0 + 2.0 * width_s:
+                    fl.phase = ch
+                    u += amp if t < t0 + width_s else -amp
+            fl[f"fcs/{ch}-cmd-norm"] = u
+        fl.step()
+    return fl
+
+
+def doublets_dhc6():
+    """DHC-6 Twin Otter at 120 kt: elevator, aileron, rudder doublets of 1 s + 1 s, then a
+    nose-down elevator doublet."""
+    fl = Flight("DHC6")
+    air_start(fl, 4000.0, 120.0, 180.0)
+    doublets = [(5.0, "elevator", 0.2), (20.0, "aileron", 0.4), (35.0, "rudder", 0.4),
+                (50.0, "elevator", -0.3)]
+    return fly_doublets(fl, doublets, 1.0, 70.0)
+
+
+def doublets_approach_global5000():
+    """Global 5000 on a 3 deg approach at 160 kt (half flap, gear down): doublets of 1.5 s +
+    1.5 s as on the 737 approach."""
+    fl = Flight("global5000")
+
+    def config(f):
+        f["fcs/flap-cmd-norm"] = 0.5
+        f["gear/gear-cmd-norm"] = 1.0
+
+    air_start(fl, 3000.0, 160.0, 300.0, gamma_deg=-3.0, setup=config)
+    doublets = [(5.0, "elevator", 0.2), (25.0, "aileron", 0.3), (45.0, "rudder", 0.3)]
+    return fly_doublets(fl, doublets, 1.5, 70.0)
+
+
 FLIGHTS = {
     "jsbsim-737-takeoff": takeoff_737,
     "jsbsim-737-landing": landing_737,
@@ -1110,6 +1231,14 @@ VALIDATION = {
     "jsbsim-737-go-around": go_around_737,
     "jsbsim-737-turns-turbulence": turns_turbulence_737,
     "jsbsim-c172-stall": stall_c172,
+    "jsbsim-737-steep-turns": steep_turns_737,
+    "jsbsim-c182-turns": turns_c182,
+    "jsbsim-c172-severe-turbulence": severe_turbulence_c172,
+    "jsbsim-f16-turns": turns_f16,
+    "jsbsim-t38-turns": turns_t38,
+    "jsbsim-747-turns": turns_747,
+    "jsbsim-dhc6-doublets": doublets_dhc6,
+    "jsbsim-global5000-approach-doublets": doublets_approach_global5000,
 }
 SETS = {"training": FLIGHTS, "validation": VALIDATION}
 
