@@ -32,10 +32,15 @@
 //!   Each sampled `k` is also tried projected onto the legs' windows: a leg riding its
 //!   bound leaves every coasting pose off its window by the curvature of eq. (A1), ≈ 1e-9 m
 //!   (the cause of every fallback step of the default and `table-v` on the flights in
-//!   `data/` and `data/validation/`). A second cause remains with other parameter sets: a
-//!   leg on its bound with a small velocity into it (1 mm/s), extrapolated over a long
-//!   planned stop (a roll rate's, 1.1 s), passes the stroke by more than `STOP_SLACK_M`
-//!   (seen: 364 steps on the F-16 split-S with a set tuned without that flight).
+//!   `data/` and `data/validation/` then). A second cause: a leg on its bound with a small
+//!   velocity into it (0.4–1 mm/s), extrapolated over a long planned stop (a roll rate's,
+//!   1 s), passes the stroke by more than `STOP_SLACK_M` at every coasting factor (seen:
+//!   364 steps on the F-16 split-S with a set tuned without that flight; 4 steps of the
+//!   default on the F-16 turns, 1 on the C182 turns). In the last pass the first step of
+//!   the planned stop is then also projected onto windows narrowed so that each leg's part
+//!   of the plan ends inside the stroke (`Feasibility::project_stoppable`); that removed
+//!   every fallback step of the default and `table-v` on the 20 flights of `data/` and
+//!   `data/validation/` (80 replays, trimmed and not), and changed no other step.
 //!
 //! Why this over limiting the rotation upstream: it covers every cause at once (rotation,
 //! translation, a third leg, lead compensation), it is exact for the envelope the daemon
@@ -431,6 +436,17 @@ impl Feasibility {
                                 .filter(|(p, l)| self.admits(p, l))
                         })
                     })
+            })
+            .or_else(|| {
+                // A leg riding its bound with a little velocity into it (mm/s) carries that
+                // velocity through a long planned stop (a roll rate's) past the stroke: the
+                // first step of the stop projected onto windows that leave every leg room
+                // for its part of the plan. Only in the last pass: the gentle pass's
+                // failures go to the full limits as before, so no step changes that was
+                // not braked leg by leg.
+                last.then(|| self.project_stoppable(geometry, &coast(k_stop)))
+                    .flatten()
+                    .filter(|(p, l)| self.admits(p, l))
             });
         // A step that departs from legs braked one by one is counted as the fallback, whatever
         // the bisection then keeps of the candidate.
@@ -530,6 +546,44 @@ impl Feasibility {
                 (l1[i] + lo * e.dt_s).max(e.lo_m),
                 (l1[i] + hi * e.dt_s).min(e.hi_m),
             );
+        }
+        projection::project(geometry, &c, &lc, &windows)
+    }
+
+    /// [`Feasibility::project`] onto the legs' full windows (acceleration included), each
+    /// narrowed to the velocities whose planned stop ([`Feasibility::stoppable`]: one more
+    /// step, then a linear ramp over `T`) ends inside the stroke: `l₁ + v·(2h + T/2)` within
+    /// `[lo, hi]`. `T` is the stop time of `pose`'s own step, which the projection changes
+    /// by a leg's few mm/s at most; [`Feasibility::admits`] checks the result again.
+    fn project_stoppable(&self, geometry: &Geometry, pose: &Pose) -> Option<(Pose, [f64; 6])> {
+        let lim = &self.limits;
+        let e = &lim.legs;
+        let h = e.dt_s;
+        let mut c = *pose;
+        c.psi = lim.angle_ranges[0].clamp(c.psi);
+        c.theta = lim.angle_ranges[1].clamp(c.theta);
+        c.phi = lim.angle_ranges[2].clamp(c.phi);
+        let lc = lengths(geometry, &c);
+        let [l1, l2] = &self.lengths;
+        let (p, p0) = (c.to_array(), self.poses[0].to_array());
+        let v: [f64; 6] = std::array::from_fn(|i| (p[i] - p0[i]) / h);
+        let dl_max = (0..6).fold(0.0f64, |m, i| m.max((lc[i] - l1[i]).abs()));
+        let t_stop = self.stop_time(dl_max / h, &v);
+        if !t_stop.is_finite() {
+            return None;
+        }
+        let travel = 2.0 * h + 0.5 * t_stop;
+        let mut windows = [(0.0, 0.0); 6];
+        for i in 0..6 {
+            let (lo, hi) = e.velocity_window(l1[i], (l1[i] - l2[i]) / h);
+            // Half the plan's slack, so the check that follows passes with room to spare.
+            let stop_lo = (e.lo_m - 0.5 * STOP_SLACK_M - l1[i]) / travel;
+            let stop_hi = (e.hi_m + 0.5 * STOP_SLACK_M - l1[i]) / travel;
+            let (lo, hi) = (lo.max(stop_lo), hi.min(stop_hi));
+            if lo > hi {
+                return None;
+            }
+            windows[i] = ((l1[i] + lo * h).max(e.lo_m), (l1[i] + hi * h).min(e.hi_m));
         }
         projection::project(geometry, &c, &lc, &windows)
     }
@@ -788,6 +842,63 @@ mod tests {
         let a = accel(&coast.pose, &last, &before, h);
         for k in 0..3 {
             assert!(a[k].abs() < 0.1, "{k}: {a:?}");
+        }
+    }
+    /// Two commanded poses of the F-16 turns (`data/validation/jsbsim-f16-turns.csv`,
+    /// `motiond-2`, t ≈ 47.73 s, from `replay --diagnostics`): legs 3 and 6 at the velocity
+    /// limit, leg 2 on its upper bound with 0.4 mm/s into it, the roll's planned stop
+    /// ≈ 1 s. Coasting carries leg 2 ≈ 0.2 mm past the stroke over that stop, as does every
+    /// coasting factor; the stop-aware projection finds the step, so no leg is braked one
+    /// by one (the stage fell back on 4 steps of that flight before it).
+    #[test]
+    fn a_leg_riding_its_bound_through_a_long_stop_is_not_braked_leg_by_leg() {
+        let g = Geometry::langley_default();
+        let h = 0.002;
+        let limits = FeasibilityLimits::table_i(&g, DEFAULT_LENGTH_MARGIN_M, h);
+        let before = Pose::from_array([
+            -0.395632915,
+            0.260177093,
+            -0.360773057,
+            -0.194712737,
+            0.307397575,
+            -0.16839153,
+        ]);
+        let last = Pose::from_array([
+            -0.394606398,
+            0.260262971,
+            -0.360407225,
+            -0.194592041,
+            0.307675988,
+            -0.168259974,
+        ]);
+        let mut f = Feasibility::new(&g, limits, last);
+        f.set_history(&g, last, before);
+        let l1 = lengths(&g, &last);
+        let e = limits.legs;
+        assert!(
+            e.hi_m - l1[1] < 1e-4,
+            "leg 2 on its bound: {}",
+            e.hi_m - l1[1]
+        );
+        let (b, a) = (before.to_array(), last.to_array());
+        let coast = Pose::from_array(std::array::from_fn(|i| 2.0 * a[i] - b[i]));
+        let cl = lengths(&g, &coast);
+        assert!(!f.admits(&coast, &cl), "coasting is not stoppable here");
+        let out = f.replace_gently(&g, &coast, &cl);
+        assert!(!out.fallback);
+        assert!(f.admits(&out.pose, &out.lengths_m));
+        // Still moving with the motion: within 5 µm (and µrad) of coasting.
+        let (o, c) = (out.pose.to_array(), coast.to_array());
+        let off = (0..6).fold(0.0f64, |m, i| m.max((o[i] - c[i]).abs()));
+        assert!(off < 5e-6, "{off}");
+        // Ten more steps of the same candidate motion stay clear of the fallback.
+        let mut p = [last, before];
+        for k in 0..10 {
+            let (a, b) = (p[0].to_array(), p[1].to_array());
+            let c = Pose::from_array(std::array::from_fn(|i| 2.0 * a[i] - b[i]));
+            let s = f.step(&g, &c, &lengths(&g, &c));
+            assert!(!s.fallback, "step {k}");
+            p = [s.pose, p[0]];
         }
     }
 }
