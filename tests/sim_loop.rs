@@ -280,6 +280,35 @@ fn demo_in_process_parks_a_leg_off_its_stroke_end_without_the_limiter() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// A park from a cab held off neutral: at the end of the 747 turns (a hold-out flight) y is
+/// at its braking limit, and a straight line in pose space into the park pose, where every
+/// leg is at its lowest command, took a leg below it: the limiter shaped 670 ticks of that
+/// park. The engine blends a move's legs between its two ends instead: none.
+#[test]
+fn demo_in_process_parks_from_off_neutral_without_the_limiter() {
+    let flight = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/validation/jsbsim-747-turns.csv"
+    );
+    let (out, stdout) = demo(
+        "inproc-747",
+        &[
+            "--speed",
+            "50",
+            "--quiet",
+            "--mode",
+            "in-process",
+            "--input",
+            flight,
+        ],
+    );
+    assert!(
+        stdout.contains("the command limiter shaped 0 of"),
+        "{stdout}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn sim_base_starts_parked_and_follows_commands() {
     let (_child, fb, listen) = sim_base(&[]);

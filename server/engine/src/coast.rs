@@ -66,16 +66,19 @@ impl Coast {
 
     /// The target at `tick` (the ramp's end from `start_tick + ticks` on).
     pub fn pose(&self, tick: u64) -> Pose {
+        let (coasting, to, s) = self.ends(tick);
+        lerp_pose(&coasting, &to, s)
+    }
+
+    /// What the target at `tick` blends: the coasting pose, the pose it ends on and the
+    /// profile's value `s`; [`Coast::pose`] is `lerp(coasting, to, s)`.
+    pub fn ends(&self, tick: u64) -> (Pose, Pose, f64) {
         let done = tick.saturating_sub(self.start_tick);
         let tau = self.coast_ticks as f64;
         let way = tau * (1.0 - (-((done + 1) as f64) / tau).exp());
         let f = self.from.to_array();
         let coasting = Pose::from_array(std::array::from_fn(|i| f[i] + self.rate[i] * way));
-        lerp_pose(
-            &coasting,
-            &self.to,
-            min_jerk(done as f64 / self.ticks as f64),
-        )
+        (coasting, self.to, min_jerk(done as f64 / self.ticks as f64))
     }
 
     /// The part of the ramp still to go at `tick`, `1 − k/n` in `[0, 1]` (exactly 0 at its

@@ -908,6 +908,7 @@ impl<C: Cueing> Engine<C> {
             self.lengths_cmd = cmd;
             return (cmd, self.pose_cmd, false);
         }
+        let ends = self.supervisor.move_ends(tick);
         let mut target = self.supervisor.target(tick, &self.cue_pose);
         let mut lengths = match self.cue_sample {
             Some(CueSample {
@@ -917,6 +918,12 @@ impl<C: Cueing> Engine<C> {
             }) if pose == target => l,
             _ => kinematics::lengths(&self.params.geometry, &target),
         };
+        if let Some((from, to, s)) = ends {
+            if let Some((p, l)) = leg_blend(&self.params.geometry, &from, &to, s, &target) {
+                target = p;
+                lengths = l;
+            }
+        }
         if self.supervisor.state() != State::Parking {
             self.park_stage = None;
         } else if let Some(stage) = self.park_stage.as_mut() {
@@ -1130,6 +1137,41 @@ fn coast_stage(geometry: &Geometry, legs: LimiterParams, last: Pose, before: Pos
     let mut stage = Feasibility::new(geometry, limits, last);
     stage.set_history(geometry, last, before);
     stage
+}
+
+/// A move's target blended leg by leg: each length `s` of the way between its lengths at
+/// the two ends, the pose solved from them (Newton–Raphson from `guess`, the pose blend, to
+/// 1e-13 m).
+/// No leg leaves the range between its two ends, so a move between poses inside the stroke
+/// stays inside it: a straight line in pose space into the park pose, where every leg is at
+/// its lowest command, takes some legs below it on the way (the output limiter then shaped
+/// 670 ticks of the park at the end of the 747 turns' in-process demo, 821 of one cut at
+/// 60 s). `None` (the pose blend stays) where an end or the solve is not finite.
+fn leg_blend(
+    geometry: &Geometry,
+    from: &Pose,
+    to: &Pose,
+    s: f64,
+    guess: &Pose,
+) -> Option<(Pose, [f64; 6])> {
+    let (a, b) = (
+        kinematics::lengths(geometry, from),
+        kinematics::lengths(geometry, to),
+    );
+    let l: [f64; 6] = std::array::from_fn(|i| a[i] + (b[i] - a[i]) * s);
+    if !l.iter().all(|v| v.is_finite()) || !guess.is_finite() {
+        return None;
+    }
+    // Tight: the felt cue is the commanded pose's, differenced at 500 Hz, and must be the
+    // commanded lengths' (1e-13 m of pose is 2.5e-8 m/s²); two or three steps from the
+    // pose blend, which is within millimetres.
+    let tight = NewtonOptions {
+        tolerance_m: 1e-13,
+        max_iterations: 20,
+        ..NewtonOptions::default()
+    };
+    let solved = kinematics::solve(geometry, &l, guess, &tight).ok()?;
+    solved.pose.is_finite().then_some((solved.pose, l))
 }
 
 /// `target` and its `lengths` (finite) through a coast's `stage`. Where it acts, its pose
@@ -1396,6 +1438,54 @@ pub(crate) mod tests {
         for w in worst {
             assert!(w.0 < 1e-6 && w.1 < 1e-9, "{worst:?}");
         }
+    }
+
+    /// The park from where the 747 turns' in-process demo, cut at 60 s, left the cab (y at
+    /// its braking limit, yawed and pitched a little; the pose where the park's coast had
+    /// decayed) into the park pose, where every leg is at its lowest command. The pose
+    /// blend takes a leg below that on the way (the output limiter shaped 821 ticks of that
+    /// park); blended leg by leg, no leg leaves the range of its two ends, and the pose
+    /// solved from the lengths gives them back to 1e-12 m.
+    #[test]
+    fn a_park_blended_leg_by_leg_keeps_every_leg_above_its_lowest_command() {
+        let params = test_params();
+        let g = &params.geometry;
+        let from = Pose {
+            x: -0.011805,
+            y: 0.555630,
+            z: 0.244267,
+            psi: 0.052436,
+            theta: 0.027615,
+            phi: 0.012470,
+        };
+        let park = params.park_pose();
+        let lo = kinematics::lengths(g, &park)
+            .iter()
+            .fold(f64::INFINITY, |m, &l| m.min(l));
+        let (lf, lp) = (kinematics::lengths(g, &from), kinematics::lengths(g, &park));
+        let mut pose_blend_lowest = f64::INFINITY;
+        let mut guess = from;
+        for k in 0..=1000 {
+            let s = min_jerk(k as f64 / 1000.0);
+            let lerp = crate::coast::lerp_pose(&from, &park, s);
+            for l in kinematics::lengths(g, &lerp) {
+                pose_blend_lowest = pose_blend_lowest.min(l);
+            }
+            let (p, l) = leg_blend(g, &from, &park, s, &lerp).unwrap();
+            for i in 0..6 {
+                let (a, b) = (lf[i].min(lp[i]), lf[i].max(lp[i]));
+                assert!(l[i] >= a - 1e-12 && l[i] <= b + 1e-12, "leg {i} at s = {s}");
+            }
+            let back = kinematics::lengths(g, &p);
+            assert!((0..6).all(|i| (back[i] - l[i]).abs() < 1e-12), "s = {s}");
+            guess = p;
+        }
+        assert!(
+            pose_blend_lowest < lo - 1e-3,
+            "the pose blend dips {} mm below the lowest command",
+            (lo - pose_blend_lowest) * 1e3
+        );
+        assert!((guess.z - park.z).abs() < 1e-12, "ends at park: {guess:?}");
     }
 
     #[test]

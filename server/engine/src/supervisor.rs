@@ -688,6 +688,27 @@ impl Supervisor {
         target
     }
 
+    /// The two ends of this tick's move and the profile's value `s`, where the motion is a
+    /// move (a ramp, or a coast into one): [`Supervisor::target`] is `lerp(from, to, s)`
+    /// by pose component. The engine blends the legs' lengths between the ends instead
+    /// (`engine::leg_blend`). Call it before `target` for the same tick (which may end the
+    /// move).
+    pub fn move_ends(&self, tick: u64) -> Option<(Pose, Pose, f64)> {
+        match &self.motion {
+            &Motion::Ramp {
+                from,
+                to,
+                start_tick,
+                ticks,
+            } => {
+                let done = tick.saturating_sub(start_tick);
+                Some((from, to, min_jerk(done as f64 / ticks as f64)))
+            }
+            Motion::Coast(coast) => Some(coast.ends(tick)),
+            Motion::Still(_) | Motion::Cue => None,
+        }
+    }
+
     /// The park is coasting out of the cue ([`Motion::Coast`]).
     pub fn coasting(&self) -> bool {
         matches!(self.motion, Motion::Coast(_))
