@@ -932,9 +932,10 @@ impl<C: Cueing> Engine<C> {
             // the motion's own direction instead.
             if target.is_finite() && lengths.iter().all(|l| l.is_finite()) {
                 through_stage(stage, &self.params.geometry, &mut target, &mut lengths);
-                // The coast over: the ramp to park needs no stage (the limiter, as for every
-                // ramp; a stage kept on it crawls where the ramp takes legs below the park
-                // pose's lowest command on the way, see README "Operating").
+                // The coast over: the ramp to park needs no stage (its legs are blended
+                // between the two ends, `leg_blend`; a stage kept on a pose blend crawled
+                // where it took legs below the park pose's lowest command, README
+                // "Operating").
                 if tick >= self.park_stage_until {
                     self.park_stage = None;
                 }

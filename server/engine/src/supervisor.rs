@@ -20,8 +20,9 @@
 //!
 //! Moves between poses (engage rise, park return, the park after a fault) follow the quintic
 //! minimum-jerk profile `s(τ) = 10τ³ − 15τ⁴ + 6τ⁵`, which starts and ends at rest, so the
-//! target itself has no step in position, velocity or acceleration; the command limiter after
-//! it enforces the hard limits in every state anyway.
+//! target itself has no step in position, velocity or acceleration; the engine blends the
+//! legs with it between the move's two ends ([`Supervisor::move_ends`]), so no leg leaves
+//! their range; the command limiter after it enforces the hard limits in every state anyway.
 //!
 //! Pure: ticks instead of a clock, no allocation; every transition is kept in a small fixed
 //! ring with its reason.
