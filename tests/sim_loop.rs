@@ -251,18 +251,12 @@ fn demo_in_process_flies_without_fault_or_violation() {
     let _ = std::fs::remove_dir_all(&plots);
 }
 
-/// A park while a leg rides its stroke end: at the end of the 737 turns in turbulence (a
-/// hold-out flight) leg 2 is at 4.1302 m, still moving out at 0.03 m/s, when the demo parks.
-/// The park's coast carried it on past the stroke and the limiter shaped 145 ticks; through
-/// the engine's park stage, none.
-#[test]
-fn demo_in_process_parks_a_leg_off_its_stroke_end_without_the_limiter() {
-    let flight = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/validation/jsbsim-737-turns-turbulence.csv"
-    );
+/// The in-process demo of `flight` (a path under `data/`) at 50× ends with the command
+/// limiter at 0: its parks included.
+fn demo_in_process_without_the_limiter(name: &str, flight: &str) {
+    let flight = format!("{}/../../data/{flight}", env!("CARGO_MANIFEST_DIR"));
     let (out, stdout) = demo(
-        "inproc-turns",
+        name,
         &[
             "--speed",
             "50",
@@ -270,7 +264,7 @@ fn demo_in_process_parks_a_leg_off_its_stroke_end_without_the_limiter() {
             "--mode",
             "in-process",
             "--input",
-            flight,
+            &flight,
         ],
     );
     assert!(
@@ -280,33 +274,25 @@ fn demo_in_process_parks_a_leg_off_its_stroke_end_without_the_limiter() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// A park while a leg rides its stroke end: at the end of the 737 turns in turbulence (a
+/// hold-out flight) leg 2 is at 4.1302 m, still moving out at 0.03 m/s, when the demo parks.
+/// The park's coast carried it on past the stroke and the limiter shaped 145 ticks; through
+/// the engine's park stage, none.
+#[test]
+fn demo_in_process_parks_a_leg_off_its_stroke_end_without_the_limiter() {
+    demo_in_process_without_the_limiter(
+        "inproc-turns",
+        "validation/jsbsim-737-turns-turbulence.csv",
+    );
+}
+
 /// A park from a cab held off neutral: at the end of the 747 turns (a hold-out flight) y is
 /// at its braking limit, and a straight line in pose space into the park pose, where every
 /// leg is at its lowest command, took a leg below it: the limiter shaped 670 ticks of that
 /// park. The engine blends a move's legs between its two ends instead: none.
 #[test]
 fn demo_in_process_parks_from_off_neutral_without_the_limiter() {
-    let flight = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/validation/jsbsim-747-turns.csv"
-    );
-    let (out, stdout) = demo(
-        "inproc-747",
-        &[
-            "--speed",
-            "50",
-            "--quiet",
-            "--mode",
-            "in-process",
-            "--input",
-            flight,
-        ],
-    );
-    assert!(
-        stdout.contains("the command limiter shaped 0 of"),
-        "{stdout}"
-    );
-    let _ = std::fs::remove_dir_all(&out);
+    demo_in_process_without_the_limiter("inproc-747", "validation/jsbsim-747-turns.csv");
 }
 
 #[test]

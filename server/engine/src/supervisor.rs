@@ -356,6 +356,11 @@ pub const PARK_COAST_S: f64 = 0.2;
 /// constant: a step in the targets before the park (not a velocity) coasts no farther.
 pub const PARK_COAST_MAX_WAY: [f64; 6] = [0.122, 0.122, 0.122, 0.1, 0.1, 0.1];
 
+/// A [`Motion::Ramp`]'s profile value at `tick`.
+fn ramp_profile(tick: u64, start_tick: u64, ticks: u64) -> f64 {
+    min_jerk(tick.saturating_sub(start_tick) as f64 / ticks as f64)
+}
+
 /// The quintic minimum-jerk profile `s(τ) = 10τ³ − 15τ⁴ + 6τ⁵` on `τ ∈ [0, 1]` (clamped).
 #[inline]
 pub fn min_jerk(tau: f64) -> f64 {
@@ -668,9 +673,8 @@ impl Supervisor {
                 start_tick,
                 ticks,
             } => {
-                let done = tick.saturating_sub(start_tick);
-                let pose = lerp_pose(&from, &to, min_jerk(done as f64 / ticks as f64));
-                if done >= ticks {
+                let pose = lerp_pose(&from, &to, ramp_profile(tick, start_tick, ticks));
+                if tick.saturating_sub(start_tick) >= ticks {
                     self.finish_ramp(tick, to);
                 }
                 pose
@@ -701,10 +705,7 @@ impl Supervisor {
                 to,
                 start_tick,
                 ticks,
-            } => {
-                let done = tick.saturating_sub(start_tick);
-                Some((from, to, min_jerk(done as f64 / ticks as f64)))
-            }
+            } => Some((from, to, ramp_profile(tick, start_tick, ticks))),
             Motion::Coast(coast) => Some(coast.ends(tick)),
             Motion::Still(_) | Motion::Cue => None,
         }
