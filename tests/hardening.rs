@@ -934,6 +934,12 @@ fn item1_the_daemons_first_commands_are_where_the_simulated_base_rests() {
         );
     }
     assert!(d.tap.at_park(&d.limits));
+    // Enough commands for `finish` to check them as a stream (it wants more than half of
+    // them consecutive): stopped after 4, on a busy machine 2 were.
+    let t0 = Instant::now();
+    while d.tap.commands().len() < 200 && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
     d.finish();
 }
 

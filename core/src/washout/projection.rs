@@ -35,6 +35,14 @@ pub fn project(
     candidate_lengths: &[f64; 6],
     windows: &[(f64, f64); 6],
 ) -> Option<(Pose, [f64; 6])> {
+    // An inverted window (a leg already past its stroke end, whose velocity window the
+    // stroke clamps cut) has no point to project on, and `f64::clamp` would panic on it.
+    if windows
+        .iter()
+        .any(|&(a, b)| a.is_nan() || b.is_nan() || a > b)
+    {
+        return None;
+    }
     let m = jacobian(geometry, candidate).try_inverse()?;
     let w = Matrix6::from_diagonal(&Vector6::from(POSE_WEIGHTS));
     let hess = m.transpose() * w * m;
@@ -127,5 +135,20 @@ mod tests {
             .sum::<f64>()
             .sqrt();
         assert!(d > 0.001 && d < 0.005, "{d}");
+    }
+
+    /// A leg already past its stroke end leaves its window inverted (the velocity window
+    /// cut by the stroke); there is nothing to project on, and no panic (`f64::clamp`
+    /// panics on an inverted range: seen from a stage whose history was 2 mm past `hi`).
+    #[test]
+    fn an_inverted_or_non_finite_window_projects_nowhere() {
+        let g = Geometry::langley_default();
+        let p = Pose::from_array([0.1, -0.05, 0.02, 0.01, 0.05, -0.03]);
+        let l = lengths(&g, &p);
+        let mut w = l.map(|x| (x - 0.01, x + 0.01));
+        w[1] = (4.13102, 4.1302);
+        assert!(project(&g, &p, &l, &w).is_none());
+        w[1] = (f64::NAN, 4.1302);
+        assert!(project(&g, &p, &l, &w).is_none());
     }
 }

@@ -941,6 +941,11 @@ impl<C: Cueing> Engine<C> {
                 }
             }
         }
+        if ends.is_some() && target.is_finite() {
+            // The move's next start (a park during the engage, a fault during a park) is the
+            // pose commanded, not the supervisor's pose blend (up to 21 mm away mid-engage).
+            self.supervisor.set_last_target(target);
+        }
         let cue_state = matches!(self.supervisor.state(), State::Engaged | State::Hold);
         // The fade-out's coast through the limiter's envelope, as the park's; dropped once the
         // coast has decayed (a ramp from there, as every ramp the limiter's) or the cue left.
@@ -1166,9 +1171,13 @@ fn leg_blend(
     // Tight: the felt cue is the commanded pose's, differenced at 500 Hz, and must be the
     // commanded lengths' (1e-13 m of pose is 2.5e-8 m/s²); two or three steps from the
     // pose blend, which is within millimetres.
+    // The margin: a coasting park's end may carry a leg past the stroke (its stage and the
+    // limiter bound the command); a solve refused there would switch the move to the pose
+    // blend for some ticks and back, a step in the command at each switch.
     let tight = NewtonOptions {
         tolerance_m: 1e-13,
         max_iterations: 20,
+        length_margin_m: 1.0,
         ..NewtonOptions::default()
     };
     let solved = kinematics::solve(geometry, &l, guess, &tight).ok()?;
@@ -1486,7 +1495,44 @@ pub(crate) mod tests {
             "the pose blend dips {} mm below the lowest command",
             (lo - pose_blend_lowest) * 1e3
         );
-        assert!((guess.z - park.z).abs() < 1e-12, "ends at park: {guess:?}");
+        let (end, want) = (guess.to_array(), park.to_array());
+        assert!(
+            (0..6).all(|i| (end[i] - want[i]).abs() < 1e-12),
+            "ends at park: {guess:?}"
+        );
+    }
+
+    /// A park during the engage rise starts from the pose commanded (the legs' blend), not
+    /// from the supervisor's pose blend, which is up to 21 mm away mid-engage: the park's
+    /// first targets change no faster than the engage's own (without the write-back, a
+    /// 12.9 mm step in one tick against the ramp's 2.2 mm, left to the limiter).
+    #[test]
+    fn a_park_during_the_engage_continues_from_the_commanded_pose() {
+        let mut rig = Rig::new();
+        rig.run(5);
+        rig.command(Command::Engage).unwrap();
+        let mut targets = Vec::new();
+        for _ in 0..300 {
+            rig.run(1);
+            targets.push(rig.engine.lengths_target);
+        }
+        rig.command(Command::Park).unwrap();
+        for _ in 0..20 {
+            rig.run(1);
+            targets.push(rig.engine.lengths_target);
+        }
+        let step =
+            |a: &[f64; 6], b: &[f64; 6]| (0..6).fold(0.0f64, |m, i| m.max((a[i] - b[i]).abs()));
+        let ramp = step(&targets[299], &targets[298]);
+        let worst = targets[299..]
+            .windows(2)
+            .map(|w| step(&w[1], &w[0]))
+            .fold(0.0f64, f64::max);
+        assert!(ramp > 1e-3, "mid-engage: {ramp} m a tick");
+        assert!(
+            worst <= ramp * 1.05,
+            "{worst} m in a tick, the engage's {ramp} m"
+        );
     }
 
     #[test]

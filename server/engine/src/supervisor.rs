@@ -711,6 +711,13 @@ impl Supervisor {
         }
     }
 
+    /// Replace this tick's target (after [`Supervisor::target`]) with the pose the engine
+    /// commanded for it, so that a move started from here starts where the base was sent:
+    /// the engine blends a move's legs ([`Supervisor::move_ends`]), not its pose.
+    pub fn set_last_target(&mut self, pose: Pose) {
+        self.last_target = pose;
+    }
+
     /// The park is coasting out of the cue ([`Motion::Coast`]).
     pub fn coasting(&self) -> bool {
         matches!(self.motion, Motion::Coast(_))
