@@ -1502,6 +1502,46 @@ pub(crate) mod tests {
         );
     }
 
+    /// A move from a pose with a leg past the stroke (a coasting park's end may carry one
+    /// there) is still blended leg by leg: the solve accepts the lengths (with the solver's
+    /// default 5 mm margin it refused them, and the move switched to the pose blend for
+    /// some ticks and back, a 4.3 mm step at the switch).
+    #[test]
+    fn a_move_from_past_the_stroke_stays_blended_leg_by_leg() {
+        let params = test_params();
+        let g = &params.geometry;
+        let past = |z: f64| {
+            let p = Pose { z, ..Pose::NEUTRAL };
+            kinematics::lengths(g, &p)
+                .iter()
+                .fold(f64::MIN, |m, &l| m.max(l))
+                - g.l_max()
+        };
+        // Up (z negative) until the longest leg is 20 mm past l_max.
+        let (mut lo, mut hi) = (-2.0, 0.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if past(mid) > 0.02 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let from = Pose {
+            z: lo,
+            ..Pose::NEUTRAL
+        };
+        assert!((past(lo) - 0.02).abs() < 1e-6);
+        for k in 0..=10 {
+            let s = k as f64 / 10.0;
+            let guess = crate::coast::lerp_pose(&from, &Pose::NEUTRAL, s);
+            assert!(
+                leg_blend(g, &from, &Pose::NEUTRAL, s, &guess).is_some(),
+                "s = {s}"
+            );
+        }
+    }
+
     /// A park during the engage rise starts from the pose commanded (the legs' blend), not
     /// from the supervisor's pose blend, which is up to 21 mm away mid-engage: the park's
     /// first targets change no faster than the engage's own (without the write-back, a
