@@ -38,7 +38,7 @@
 //!   364 steps on the F-16 split-S with a set tuned without that flight; 4 steps of the
 //!   default on the F-16 turns, 1 on the C182 turns). In the last pass the first step of
 //!   the planned stop is then also projected onto windows narrowed so that each leg's part
-//!   of the plan ends inside the stroke (`Feasibility::project_stoppable`); that removed
+//!   of the plan ends inside the stroke (`Windows::Stoppable`); that removed
 //!   every fallback step of the default and `table-v` on the 20 flights of `data/` and
 //!   `data/validation/` (80 replays, trimmed and not), and changed no other step.
 //!
@@ -157,6 +157,17 @@ pub struct Feasibility {
     leg_v: [f64; 6],
     /// `limits.legs.free_distance()`, computed once (see [`LegEnvelope::free_distance`]).
     free_m: f64,
+}
+
+/// Which windows of the next lengths [`Feasibility::project`] projects onto.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Windows {
+    /// The stroke and the braking distance.
+    Position,
+    /// The full velocity windows, acceleration included.
+    Velocity,
+    /// The velocity windows narrowed so that each leg's planned stop ends in the stroke.
+    Stoppable,
 }
 
 impl Feasibility {
@@ -391,7 +402,7 @@ impl Feasibility {
         // First the nearest pose inside the angle ranges and the legs' windows: where it
         // passes, that is the step (the motion the limits still allow is kept).
         let target = if candidate.is_finite() {
-            self.project(geometry, candidate, false)
+            self.project(geometry, candidate, Windows::Position)
         } else {
             None
         };
@@ -421,7 +432,7 @@ impl Feasibility {
             .or_else(|| passes(&coast(k_stop)).map(|l| (coast(k_stop), l)))
             .or_else(|| {
                 // Its legs off their windows by the curvature of eq. (A1) along the line.
-                self.project(geometry, &coast(k_stop), true)
+                self.project(geometry, &coast(k_stop), Windows::Velocity)
                     .filter(|(p, l)| self.admits(p, l))
             })
             .or_else(|| {
@@ -432,7 +443,7 @@ impl Feasibility {
                     .map(|j| kh - (kh - kl) * j as f64 / 8.0)
                     .find_map(|k| {
                         passes(&coast(k)).map(|l| (coast(k), l)).or_else(|| {
-                            self.project(geometry, &coast(k), true)
+                            self.project(geometry, &coast(k), Windows::Velocity)
                                 .filter(|(p, l)| self.admits(p, l))
                         })
                     })
@@ -444,7 +455,7 @@ impl Feasibility {
                 // for its part of the plan. Only in the last pass: the gentle pass's
                 // failures go to the full limits as before, so no step changes that was
                 // not braked leg by leg.
-                last.then(|| self.project_stoppable(geometry, &coast(k_stop)))
+                last.then(|| self.project(geometry, &coast(k_stop), Windows::Stoppable))
                     .flatten()
                     .filter(|(p, l)| self.admits(p, l))
             });
@@ -492,7 +503,7 @@ impl Feasibility {
         if lo < STUCK_SCALE {
             // Most of the step lost: the nearest pose inside every leg's full window, if it
             // passes, keeps more of the motion than the step slowed along its direction.
-            if let Some((p, l)) = self.project(geometry, candidate, true) {
+            if let Some((p, l)) = self.project(geometry, candidate, Windows::Velocity) {
                 if self.admits(&p, &l) {
                     return FeasibleStep {
                         pose: p,
@@ -514,78 +525,66 @@ impl Feasibility {
     }
 
     /// The candidate with its angles clamped into their ranges, then projected onto the legs'
-    /// windows of the next length that the stroke and the braking distance allow
-    /// ([`LegEnvelope::position_window`], [`projection::project`]). The acceleration window
-    /// is left to the scaled step that follows: a step too abrupt is slowed along its own
-    /// direction, only a step into a bound changes direction.
+    /// windows of the next length ([`projection::project`]), as `windows` says which:
+    ///
+    /// - [`Windows::Position`]: what the stroke and the braking distance allow
+    ///   ([`LegEnvelope::position_window`]). The acceleration window is left to the scaled
+    ///   step that follows: a step too abrupt is slowed along its own direction, only a step
+    ///   into a bound changes direction.
+    /// - [`Windows::Velocity`]: the full windows, acceleration included
+    ///   ([`LegEnvelope::velocity_window`]).
+    /// - [`Windows::Stoppable`]: those, each narrowed to the velocities whose planned stop
+    ///   ([`Feasibility::stoppable`]: one more step, then a linear ramp over `T`) ends inside
+    ///   the stroke: `l₁ + v·(2h + T/2)` within `[lo, hi]`. `T` is the stop time of the
+    ///   clamped candidate's own step, which the projection changes by a leg's few mm/s at
+    ///   most; [`Feasibility::admits`] checks the result again.
     fn project(
         &self,
         geometry: &Geometry,
         candidate: &Pose,
-        with_accel: bool,
+        windows: Windows,
     ) -> Option<(Pose, [f64; 6])> {
         let lim = &self.limits;
         let e = &lim.legs;
+        let h = e.dt_s;
         let mut c = *candidate;
         c.psi = lim.angle_ranges[0].clamp(c.psi);
         c.theta = lim.angle_ranges[1].clamp(c.theta);
         c.phi = lim.angle_ranges[2].clamp(c.phi);
         let lc = lengths(geometry, &c);
-        let l1 = &self.lengths[0];
-        let mut windows = [(0.0, 0.0); 6];
-        for i in 0..6 {
-            let (lo, hi) = if with_accel {
-                e.velocity_window(l1[i], (l1[i] - self.lengths[1][i]) / e.dt_s)
-            } else {
-                e.position_window(l1[i])
-            };
-            if lo > hi {
-                return None;
-            }
-            windows[i] = (
-                (l1[i] + lo * e.dt_s).max(e.lo_m),
-                (l1[i] + hi * e.dt_s).min(e.hi_m),
-            );
-        }
-        projection::project(geometry, &c, &lc, &windows)
-    }
-
-    /// [`Feasibility::project`] onto the legs' full windows (acceleration included), each
-    /// narrowed to the velocities whose planned stop ([`Feasibility::stoppable`]: one more
-    /// step, then a linear ramp over `T`) ends inside the stroke: `l₁ + v·(2h + T/2)` within
-    /// `[lo, hi]`. `T` is the stop time of `pose`'s own step, which the projection changes
-    /// by a leg's few mm/s at most; [`Feasibility::admits`] checks the result again.
-    fn project_stoppable(&self, geometry: &Geometry, pose: &Pose) -> Option<(Pose, [f64; 6])> {
-        let lim = &self.limits;
-        let e = &lim.legs;
-        let h = e.dt_s;
-        let mut c = *pose;
-        c.psi = lim.angle_ranges[0].clamp(c.psi);
-        c.theta = lim.angle_ranges[1].clamp(c.theta);
-        c.phi = lim.angle_ranges[2].clamp(c.phi);
-        let lc = lengths(geometry, &c);
         let [l1, l2] = &self.lengths;
-        let (p, p0) = (c.to_array(), self.poses[0].to_array());
-        let v: [f64; 6] = std::array::from_fn(|i| (p[i] - p0[i]) / h);
-        let dl_max = (0..6).fold(0.0f64, |m, i| m.max((lc[i] - l1[i]).abs()));
-        let t_stop = self.stop_time(dl_max / h, &v);
-        if !t_stop.is_finite() {
-            return None;
-        }
-        let travel = 2.0 * h + 0.5 * t_stop;
-        let mut windows = [(0.0, 0.0); 6];
+        // The planned stop's travel per unit of leg velocity, for `Stoppable`.
+        let travel = if windows == Windows::Stoppable {
+            let (p, p0) = (c.to_array(), self.poses[0].to_array());
+            let v: [f64; 6] = std::array::from_fn(|i| (p[i] - p0[i]) / h);
+            let dl_max = (0..6).fold(0.0f64, |m, i| m.max((lc[i] - l1[i]).abs()));
+            let t_stop = self.stop_time(dl_max / h, &v);
+            if !t_stop.is_finite() {
+                return None;
+            }
+            Some(2.0 * h + 0.5 * t_stop)
+        } else {
+            None
+        };
+        let mut w = [(0.0, 0.0); 6];
         for i in 0..6 {
-            let (lo, hi) = e.velocity_window(l1[i], (l1[i] - l2[i]) / h);
-            // Half the plan's slack, so the check that follows passes with room to spare.
-            let stop_lo = (e.lo_m - 0.5 * STOP_SLACK_M - l1[i]) / travel;
-            let stop_hi = (e.hi_m + 0.5 * STOP_SLACK_M - l1[i]) / travel;
-            let (lo, hi) = (lo.max(stop_lo), hi.min(stop_hi));
+            let (mut lo, mut hi) = match windows {
+                Windows::Position => e.position_window(l1[i]),
+                Windows::Velocity | Windows::Stoppable => {
+                    e.velocity_window(l1[i], (l1[i] - l2[i]) / h)
+                }
+            };
+            if let Some(travel) = travel {
+                // Half the plan's slack, so the check that follows passes with room to spare.
+                lo = lo.max((e.lo_m - 0.5 * STOP_SLACK_M - l1[i]) / travel);
+                hi = hi.min((e.hi_m + 0.5 * STOP_SLACK_M - l1[i]) / travel);
+            }
             if lo > hi {
                 return None;
             }
-            windows[i] = ((l1[i] + lo * h).max(e.lo_m), (l1[i] + hi * h).min(e.hi_m));
+            w[i] = ((l1[i] + lo * h).max(e.lo_m), (l1[i] + hi * h).min(e.hi_m));
         }
-        projection::project(geometry, &c, &lc, &windows)
+        projection::project(geometry, &c, &lc, &w)
     }
 
     /// The window `[k_lo, k_hi] ⊂ [0, 1]` of coasting factors `k` (pose `p₁ + k·(p₁ − p₂)`)

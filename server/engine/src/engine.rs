@@ -1147,12 +1147,11 @@ fn coast_stage(geometry: &Geometry, legs: LimiterParams, last: Pose, before: Pos
 
 /// A move's target blended leg by leg: each length `s` of the way between its lengths at
 /// the two ends, the pose solved from them (Newton–Raphson from `guess`, the pose blend, to
-/// 1e-13 m).
-/// No leg leaves the range between its two ends, so a move between poses inside the stroke
-/// stays inside it: a straight line in pose space into the park pose, where every leg is at
-/// its lowest command, takes some legs below it on the way (the output limiter then shaped
-/// 670 ticks of the park at the end of the 747 turns' in-process demo, 821 of one cut at
-/// 60 s). `None` (the pose blend stays) where an end or the solve is not finite.
+/// 1e-13 m). No leg leaves the range between its two ends, so a move between poses inside
+/// the stroke stays inside it: a straight line in pose space into the park pose, where every
+/// leg is at its lowest command, takes some legs below it on the way (the output limiter then
+/// shaped 670 ticks of the park at the end of the 747 turns' in-process demo, 821 of one cut
+/// at 60 s). `None` (the pose blend stays) where an end or the solve is not finite.
 fn leg_blend(
     geometry: &Geometry,
     from: &Pose,

@@ -198,7 +198,7 @@ pub fn objective(summaries: &[Summary], w: &Weights) -> f64 {
             };
             excess += (c.range_excess - RANGE_ALLOWANCE[k]).max(0.0) / RANGE_ALLOWANCE[k];
             pairs += 1;
-            if k < 2 {
+            if matches!(*name, "fx" | "fy") {
                 sustained +=
                     (c.sustained_error.abs() - SUSTAINED_ALLOWANCE).max(0.0) / SUSTAINED_ALLOWANCE;
                 sustained_pairs += 1;
